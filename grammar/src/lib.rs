@@ -1,0 +1,155 @@
+//! The stlc task language: lexer, LR grammar and spanned AST.
+//!
+//! [`parse_file`] and [`parse_formula`] never fail: they return the best tree they could
+//! build together with every syntax error, each with a span. Recovery happens at the
+//! level of declarations, block entries and parenthesised sub-expressions.
+
+pub mod ast;
+pub mod lexer;
+pub mod span;
+pub mod syntax;
+
+#[allow(clippy::all, unused_parens, dead_code)]
+mod parser {
+    lalrpop_util::lalrpop_mod!(pub grammar);
+}
+
+use lalrpop_util::{ErrorRecovery, ParseError};
+
+pub use ast::*;
+pub use lexer::{LexError, LexErrorKind, Tok};
+pub use span::Span;
+
+/// A syntax or lexical error.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SyntaxError {
+    Lex(LexError),
+    /// A token that cannot stand here.
+    Unexpected {
+        found: String,
+        span: Span,
+        expected: Vec<String>,
+    },
+    /// The input stopped in the middle of something.
+    UnexpectedEof { span: Span, expected: Vec<String> },
+}
+
+impl SyntaxError {
+    pub fn span(&self) -> Span {
+        match self {
+            SyntaxError::Lex(e) => e.span,
+            SyntaxError::Unexpected { span, .. } | SyntaxError::UnexpectedEof { span, .. } => {
+                *span
+            }
+        }
+    }
+}
+
+/// The result of parsing: a (possibly partial) tree and the errors met on the way.
+#[derive(Debug, Clone)]
+pub struct Parsed<T> {
+    pub tree: T,
+    pub errors: Vec<SyntaxError>,
+}
+
+/// Parses a whole `.task` file.
+pub fn parse_file(src: &str) -> Parsed<File> {
+    run(src, |tokens, errors| {
+        parser::grammar::FileParser::new().parse(errors, tokens)
+    })
+    .map_tree(Option::unwrap_or_default)
+}
+
+/// Parses a stand-alone formula such as `always[0,10](x > 0.1)`.
+pub fn parse_formula(src: &str) -> Parsed<Option<Expr>> {
+    run(src, |tokens, errors| {
+        parser::grammar::FormulaParser::new().parse(errors, tokens)
+    })
+}
+
+impl<T> Parsed<T> {
+    fn map_tree<U>(self, f: impl FnOnce(T) -> U) -> Parsed<U> {
+        Parsed {
+            tree: f(self.tree),
+            errors: self.errors,
+        }
+    }
+}
+
+type Recovered<'src> = Vec<ErrorRecovery<usize, Tok<'src>, LexError>>;
+type Tokens<'src> = std::vec::IntoIter<Result<lexer::Spanned<'src>, LexError>>;
+
+fn run<'src, T>(
+    src: &'src str,
+    parse: impl FnOnce(Tokens<'src>, &mut Recovered<'src>) -> Result<T, ParseError<usize, Tok<'src>, LexError>>,
+) -> Parsed<Option<T>> {
+    let (tokens, lex_errors) = lexer::lex(src);
+    let mut errors: Vec<SyntaxError> = lex_errors.into_iter().map(SyntaxError::Lex).collect();
+    let mut recovered = Vec::new();
+    let stream: Vec<_> = tokens.into_iter().map(Ok).collect();
+    let result = parse(stream.into_iter(), &mut recovered);
+    let eof = Span::new(src.len(), src.len());
+    for r in recovered {
+        errors.extend(convert(r.error, eof));
+    }
+    let tree = match result {
+        Ok(t) => Some(t),
+        Err(e) => {
+            errors.extend(convert(e, eof));
+            None
+        }
+    };
+    // Report in source order, and drop errors that merely restate an earlier one at the
+    // same place (lalrpop can report the same token twice while recovering).
+    errors.sort_by_key(|e| (e.span().start, e.span().end));
+    errors.dedup_by(|a, b| a.span() == b.span());
+    Parsed { tree, errors }
+}
+
+fn convert(e: ParseError<usize, Tok<'_>, LexError>, eof: Span) -> Option<SyntaxError> {
+    match e {
+        // Already reported by the lexer; a second error at the same place is noise.
+        ParseError::UnrecognizedToken {
+            token: (_, Tok::Error, _),
+            ..
+        }
+        | ParseError::InvalidToken { .. } => None,
+        ParseError::UnrecognizedToken {
+            token: (l, tok, r),
+            expected,
+        } => Some(SyntaxError::Unexpected {
+            found: tok.describe(),
+            span: Span::new(l, r),
+            expected: tidy_expected(expected),
+        }),
+        ParseError::ExtraToken { token: (l, tok, r) } => Some(SyntaxError::Unexpected {
+            found: tok.describe(),
+            span: Span::new(l, r),
+            expected: vec![],
+        }),
+        ParseError::UnrecognizedEof { location, expected } => Some(SyntaxError::UnexpectedEof {
+            span: Span::new(location.min(eof.start as usize), eof.end as usize),
+            expected: tidy_expected(expected),
+        }),
+        ParseError::User { error } => Some(SyntaxError::Lex(error)),
+    }
+}
+
+/// lalrpop lists terminals as they appear in the grammar (`"\"}\""`, `ident`); turn them
+/// into what a user would write, and drop the internal error terminal.
+fn tidy_expected(expected: Vec<String>) -> Vec<String> {
+    let mut out: Vec<String> = expected
+        .into_iter()
+        .filter(|e| e != "\"<error>\"")
+        .map(|e| match e.as_str() {
+            "ident" => "a name".to_string(),
+            "number" => "a number".to_string(),
+            "duration" => "a duration".to_string(),
+            "string" => "a string".to_string(),
+            _ => format!("`{}`", e.trim_matches('"')),
+        })
+        .collect();
+    out.sort();
+    out.dedup();
+    out
+}
