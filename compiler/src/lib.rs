@@ -1,0 +1,72 @@
+//! The stlc compiler front end: checking `.task` files and ad-hoc formulas, with
+//! diagnostics for every mistake. One front end serves the CLI, the language server and
+//! the Python module.
+
+pub mod check;
+pub mod codes;
+pub mod config;
+pub mod diagnostic;
+pub mod envs;
+pub mod formula;
+pub mod hir;
+pub mod render;
+pub mod show;
+pub mod source;
+pub mod suggest;
+pub mod syntax_errors;
+pub mod types;
+
+use std::path::Path;
+
+pub use check::{check_source, CheckOutput};
+pub use codes::Code;
+pub use diagnostic::{Diagnostic, Label, Severity};
+pub use formula::{compile_formula, AdHocFormula};
+pub use source::SourceFile;
+
+/// Largest source accepted: spans are `u32`.
+pub const MAX_SOURCE_BYTES: usize = u32::MAX as usize;
+
+/// Why a task file could not be read (exit code 2 territory, not a diagnostic).
+#[derive(Debug)]
+pub enum LoadError {
+    Io(std::path::PathBuf, std::io::Error),
+    NotUtf8(std::path::PathBuf),
+    TooLarge(std::path::PathBuf),
+}
+
+impl std::fmt::Display for LoadError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LoadError::Io(p, e) => write!(f, "cannot read `{}`: {e}", p.display()),
+            LoadError::NotUtf8(p) => write!(f, "cannot read `{}`: not UTF-8 text", p.display()),
+            LoadError::TooLarge(p) => write!(f, "cannot read `{}`: larger than 4 GiB", p.display()),
+        }
+    }
+}
+
+impl std::error::Error for LoadError {}
+
+/// Reads a task file.
+pub fn load(path: &Path) -> Result<SourceFile, LoadError> {
+    let bytes = std::fs::read(path).map_err(|e| LoadError::Io(path.to_path_buf(), e))?;
+    if bytes.len() > MAX_SOURCE_BYTES {
+        return Err(LoadError::TooLarge(path.to_path_buf()));
+    }
+    let text = String::from_utf8(bytes).map_err(|_| LoadError::NotUtf8(path.to_path_buf()))?;
+    Ok(SourceFile::new(path.display().to_string(), text))
+}
+
+/// Reads and checks a task file; relative paths inside resolve against its folder.
+pub fn check_path(path: &Path) -> Result<(SourceFile, CheckOutput), LoadError> {
+    let file = load(path)?;
+    let dir = path.parent().map(|p| {
+        if p.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            p
+        }
+    });
+    let out = check_source(&file.text, dir);
+    Ok((file, out))
+}

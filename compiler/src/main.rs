@@ -1,1 +1,223 @@
-fn main() {}
+//! The `stlc` command line.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use codespan_reporting::term::termcolor::{ColorChoice, StandardStream};
+use serde_json::json;
+
+use stlc_compiler::{check_path, codes::Code, envs, render, show, Severity};
+
+#[derive(Parser)]
+#[command(
+    name = "stlc",
+    version,
+    about = "Compiler and runtime for STL task files"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Copy, Clone, PartialEq, Eq, ValueEnum)]
+enum Format {
+    Human,
+    Json,
+}
+
+#[derive(Copy, Clone, PartialEq, Eq, ValueEnum)]
+enum Color {
+    Auto,
+    Always,
+    Never,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Check task files and report every mistake.
+    Check {
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        #[arg(long, value_enum, default_value_t = Format::Human)]
+        format: Format,
+        #[arg(long, value_enum, default_value_t = Color::Auto)]
+        color: Color,
+    },
+    /// Print what a task means: env schema, signals, specs in samples, resolved settings.
+    Show {
+        file: PathBuf,
+        #[arg(long, value_enum, default_value_t = Format::Human)]
+        format: Format,
+    },
+    /// Explain a diagnostic code (`stlc explain E0023`), list all codes, or list the
+    /// built-in environments (`stlc explain envs`).
+    Explain { code: Option<String> },
+}
+
+const EXIT_CLEAN: u8 = 0;
+const EXIT_ERRORS: u8 = 1;
+const EXIT_USAGE: u8 = 2;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    ExitCode::from(match cli.command {
+        Command::Check {
+            files,
+            format,
+            color,
+        } => check(&files, format, color),
+        Command::Show { file, format } => show_task(&file, format),
+        Command::Explain { code } => explain(code.as_deref()),
+    })
+}
+
+fn color_choice(color: Color) -> ColorChoice {
+    match color {
+        Color::Always => ColorChoice::Always,
+        Color::Never => ColorChoice::Never,
+        Color::Auto => {
+            if std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none() {
+                ColorChoice::Auto
+            } else {
+                ColorChoice::Never
+            }
+        }
+    }
+}
+
+fn check(files: &[PathBuf], format: Format, color: Color) -> u8 {
+    let mut stderr = StandardStream::stderr(color_choice(color));
+    let mut all = Vec::new();
+    let (mut errors, mut warnings, mut io_failed) = (0usize, 0usize, false);
+    for path in files {
+        let (file, out) = match check_path(path) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("error: {e}");
+                io_failed = true;
+                continue;
+            }
+        };
+        let e = out
+            .diagnostics
+            .iter()
+            .filter(|d| d.severity == Severity::Error)
+            .count();
+        let w = out.diagnostics.len() - e;
+        errors += e;
+        warnings += w;
+        match format {
+            Format::Human => {
+                render::render_to(&mut stderr, &file, &out.diagnostics);
+                if e == 0 {
+                    let extra = if w > 0 {
+                        format!(" ({w} warning{})", plural(w))
+                    } else {
+                        String::new()
+                    };
+                    println!("{}: ok{extra}", file.name);
+                } else {
+                    eprintln!(
+                        "{}: {e} error{}{}",
+                        file.name,
+                        plural(e),
+                        if w > 0 {
+                            format!(", {w} warning{}", plural(w))
+                        } else {
+                            String::new()
+                        }
+                    );
+                }
+            }
+            Format::Json => all.extend(
+                out.diagnostics
+                    .iter()
+                    .map(|d| render::diagnostic_json(&file, d)),
+            ),
+        }
+    }
+    if format == Format::Json {
+        let doc = json!({ "diagnostics": all, "errors": errors, "warnings": warnings });
+        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+    }
+    if io_failed {
+        EXIT_USAGE
+    } else if errors > 0 {
+        EXIT_ERRORS
+    } else {
+        EXIT_CLEAN
+    }
+}
+
+fn plural(n: usize) -> &'static str {
+    if n == 1 {
+        ""
+    } else {
+        "s"
+    }
+}
+
+fn show_task(path: &PathBuf, format: Format) -> u8 {
+    let (file, out) = match check_path(path) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_USAGE;
+        }
+    };
+    let mut stderr = StandardStream::stderr(color_choice(Color::Auto));
+    render::render_to(&mut stderr, &file, &out.diagnostics);
+    let Some(task) = out.task else {
+        eprintln!("{}: does not check; fix the errors above", file.name);
+        return EXIT_ERRORS;
+    };
+    match format {
+        Format::Human => print!("{}", show::text(&task)),
+        Format::Json => println!(
+            "{}",
+            serde_json::to_string_pretty(&show::json(&task)).unwrap_or_default()
+        ),
+    }
+    EXIT_CLEAN
+}
+
+fn explain(code: Option<&str>) -> u8 {
+    match code {
+        None => {
+            for c in Code::ALL {
+                println!("{c}  {}", c.title());
+            }
+            EXIT_CLEAN
+        }
+        Some("envs") => {
+            for f in envs::families() {
+                println!("{}: {}", f.kind, f.doc);
+                for id in f.ids {
+                    println!("  \"{id}\"");
+                }
+                for o in f.options {
+                    println!(
+                        "    option {} = {} (default {}): {}",
+                        o.name,
+                        o.kind.describe(),
+                        o.default,
+                        o.doc
+                    );
+                }
+            }
+            EXIT_CLEAN
+        }
+        Some(s) => match Code::parse(s) {
+            Some(c) => {
+                println!("{c}: {}\n\n{}", c.title(), c.explanation());
+                EXIT_CLEAN
+            }
+            None => {
+                eprintln!("error: no diagnostic code `{s}`; `stlc explain` lists them");
+                EXIT_USAGE
+            }
+        },
+    }
+}

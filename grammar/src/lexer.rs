@@ -319,7 +319,13 @@ mod tests {
         let kinds: Vec<_> = t.iter().map(|(_, t, _)| *t).collect();
         assert_eq!(
             kinds,
-            vec![Tok::Ident("x"), Tok::Error, Tok::Ident("y"), Tok::Error, Tok::Ident("z")]
+            vec![
+                Tok::Ident("x"),
+                Tok::Error,
+                Tok::Ident("y"),
+                Tok::Error,
+                Tok::Ident("z")
+            ]
         );
     }
 }

@@ -31,16 +31,17 @@ pub enum SyntaxError {
         expected: Vec<String>,
     },
     /// The input stopped in the middle of something.
-    UnexpectedEof { span: Span, expected: Vec<String> },
+    UnexpectedEof {
+        span: Span,
+        expected: Vec<String>,
+    },
 }
 
 impl SyntaxError {
     pub fn span(&self) -> Span {
         match self {
             SyntaxError::Lex(e) => e.span,
-            SyntaxError::Unexpected { span, .. } | SyntaxError::UnexpectedEof { span, .. } => {
-                *span
-            }
+            SyntaxError::Unexpected { span, .. } | SyntaxError::UnexpectedEof { span, .. } => *span,
         }
     }
 }
@@ -81,7 +82,10 @@ type Tokens<'src> = std::vec::IntoIter<Result<lexer::Spanned<'src>, LexError>>;
 
 fn run<'src, T>(
     src: &'src str,
-    parse: impl FnOnce(Tokens<'src>, &mut Recovered<'src>) -> Result<T, ParseError<usize, Tok<'src>, LexError>>,
+    parse: impl FnOnce(
+        Tokens<'src>,
+        &mut Recovered<'src>,
+    ) -> Result<T, ParseError<usize, Tok<'src>, LexError>>,
 ) -> Parsed<Option<T>> {
     let (tokens, lex_errors) = lexer::lex(src);
     let mut errors: Vec<SyntaxError> = lex_errors.into_iter().map(SyntaxError::Lex).collect();

@@ -21,7 +21,10 @@ fn precedence() {
 
 #[test]
 fn long_conjunction_is_flat() {
-    let src = (0..5000).map(|i| format!("x > {i}")).collect::<Vec<_>>().join(" && ");
+    let src = (0..5000)
+        .map(|i| format!("x > {i}"))
+        .collect::<Vec<_>>()
+        .join(" && ");
     let e = formula(&src);
     let ExprKind::Logic(LogicOp::And, args) = e.kind else {
         panic!()

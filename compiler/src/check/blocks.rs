@@ -1,0 +1,375 @@
+//! The `demos`, `reward` and `learn` blocks: keys and ranges through the shared tables
+//! in [`crate::config`], then the rules that tie keys to each other and to the env.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use stlc_grammar::Block;
+
+use crate::codes::Code;
+use crate::config::{self, Const, Setting};
+use crate::diagnostic::{Diagnostic, Sink};
+use crate::envs::{ActionSpace, EnvSchema};
+use crate::hir::{
+    Algo, Binding, DemoSource, DemosConfig, FrontierUpdate, LearnConfig, Normalization,
+    RewardConfig, RewardModel, Signal, Statistic, Term,
+};
+use crate::suggest;
+
+pub struct BlockChecker<'a> {
+    pub sink: &'a mut Sink,
+    pub base_dir: Option<&'a Path>,
+    pub env: Option<&'a EnvSchema>,
+    pub signals: &'a [Signal],
+}
+
+/// Typed reads of checked settings, with defaults.
+struct Get<'s>(&'s BTreeMap<String, Setting>);
+
+impl Get<'_> {
+    fn num(&self, k: &str, default: f64) -> f64 {
+        self.0
+            .get(k)
+            .and_then(|s| s.value.as_f64())
+            .unwrap_or(default)
+    }
+    fn int(&self, k: &str, default: u64) -> u64 {
+        self.num(k, default as f64) as u64
+    }
+    fn flag(&self, k: &str, default: bool) -> bool {
+        self.0
+            .get(k)
+            .and_then(|s| s.value.as_bool())
+            .unwrap_or(default)
+    }
+    fn word(&self, k: &str) -> Option<&str> {
+        self.0.get(k).and_then(|s| s.value.as_str())
+    }
+    fn ints(&self, k: &str) -> Option<Vec<u64>> {
+        match &self.0.get(k)?.value {
+            Const::List(items) => Some(
+                items
+                    .iter()
+                    .filter_map(Const::as_f64)
+                    .map(|n| n as u64)
+                    .collect(),
+            ),
+            _ => None,
+        }
+    }
+    fn has(&self, k: &str) -> bool {
+        self.0.contains_key(k)
+    }
+}
+
+impl BlockChecker<'_> {
+    fn missing_key(&mut self, b: &Block, key: &str, example: &str) {
+        self.sink.push(
+            Diagnostic::error(
+                Code::MissingSection,
+                b.keyword,
+                format!("the `{}` block needs `{key}`", b.kind.keyword()),
+            )
+            .with_label(format!("`{key}` is missing"))
+            .with_hint(format!("add `{example}`")),
+        );
+    }
+
+    pub fn demos(&mut self, b: &Block) -> Option<DemosConfig> {
+        let errors_before = self.sink.has_errors();
+        let s = config::check_entries(
+            &b.entries,
+            config::DEMOS_KEYS,
+            "the `demos` block",
+            self.sink,
+        );
+        let get = Get(&s);
+        let count = get.int("count", 5) as u32;
+        let successful = get.int("successful", count as u64) as u32;
+        if let Some(set) = s.get("successful") {
+            if successful > count {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::OutOfRange,
+                        set.span,
+                        format!("{successful} successful demonstrations out of {count}"),
+                    )
+                    .with_label("more than `count`")
+                    .with_hint(format!("`successful` must be at most {count}")),
+                );
+            }
+        }
+        let source = match s.get("source").map(|x| &x.value) {
+            None => DemoSource::Expert,
+            Some(Const::Sym(w)) if w == "scripted" => DemoSource::Scripted,
+            Some(Const::Call(_, args)) => {
+                let Some(Const::Str(path)) = args.first() else {
+                    return None;
+                };
+                let full = match self.base_dir {
+                    Some(dir) => dir.join(path),
+                    None => path.into(),
+                };
+                if self.base_dir.is_some() && !full.exists() {
+                    let span = s["source"].span;
+                    self.sink.push(
+                        Diagnostic::error(Code::MissingFile, span, format!("demonstration file `{path}` not found"))
+                            .with_label(format!("looked for {}", full.display()))
+                            .with_hint("record demonstrations with `stlc demos TASK --out FILE`, or use `source = expert`"),
+                    );
+                }
+                DemoSource::File(full)
+            }
+            Some(_) => DemoSource::Expert,
+        };
+        let ok = !self.sink.has_errors() || errors_before;
+        ok.then_some(DemosConfig {
+            source,
+            count,
+            successful,
+            expert_steps: get.int("expert_steps", 100_000),
+            seed: get.int("seed", 0),
+        })
+    }
+
+    pub fn reward(&mut self, b: &Block) -> Option<RewardConfig> {
+        let s = config::check_entries(
+            &b.entries,
+            config::REWARD_KEYS,
+            "the `reward` block",
+            self.sink,
+        );
+        let get = Get(&s);
+        let model = match s.get("model").map(|x| &x.value) {
+            Some(Const::Sym(w)) if w == "gp" => RewardModel::Gp,
+            Some(Const::Index(_, sizes)) => RewardModel::Mlp(
+                sizes
+                    .iter()
+                    .filter_map(Const::as_f64)
+                    .map(|n| n as u32)
+                    .collect(),
+            ),
+            _ => RewardModel::Mlp(vec![200, 200]),
+        };
+        let inputs = match s.get("inputs").map(|x| &x.value) {
+            Some(Const::List(items)) => {
+                let mut out = Vec::new();
+                for item in items {
+                    let Const::Obs(name, span) = item else {
+                        continue;
+                    };
+                    if let Some(env) = self.env {
+                        if env.field(name).is_none() {
+                            let hint = suggest::did_you_mean(
+                                name,
+                                env.fields.iter().map(|f| f.name.as_str()),
+                            );
+                            self.sink.push(
+                                Diagnostic::error(
+                                    Code::UnknownField,
+                                    *span,
+                                    format!("`{}` has no observation `{name}`", env.id),
+                                )
+                                .with_label("unknown observation")
+                                .with_hint_opt(hint),
+                            );
+                        }
+                    }
+                    out.push(name.clone());
+                }
+                out
+            }
+            _ => self.default_inputs(),
+        };
+        Some(RewardConfig {
+            model,
+            range: get.num("range", 1.0),
+            inputs,
+            samples: get.int("samples", 20) as u32,
+            sigma: get.num("sigma", 0.03),
+            epochs: get.int("epochs", 200) as u32,
+            lr: get.num("lr", 1e-3),
+        })
+    }
+
+    /// Goal environments: achieved and desired goal. Others: every observation the
+    /// signals read, in declaration order.
+    fn default_inputs(&self) -> Vec<String> {
+        let Some(env) = self.env else { return vec![] };
+        if env.goal_env {
+            return vec!["achieved_goal".into(), "desired_goal".into()];
+        }
+        fn obs_of(t: &Term, out: &mut Vec<usize>) {
+            match t {
+                Term::Obs(i) => out.push(*i),
+                Term::Index(a, _) | Term::Neg(a) | Term::Abs(a) | Term::Norm(a) => obs_of(a, out),
+                Term::Arith(_, a, b) | Term::Dot(a, b) => {
+                    obs_of(a, out);
+                    obs_of(b, out);
+                }
+                Term::Min(v) | Term::Max(v) => v.iter().for_each(|t| obs_of(t, out)),
+                Term::Const(_) | Term::Signal(_) | Term::FirstTime(_) => {}
+            }
+        }
+        let mut ids = Vec::new();
+        for s in self.signals {
+            if let Binding::Term(t) = &s.binding {
+                obs_of(t, &mut ids);
+            }
+        }
+        let mut seen = std::collections::HashSet::new();
+        ids.into_iter()
+            .filter(|i| seen.insert(*i))
+            .map(|i| env.fields[i].name.clone())
+            .collect()
+    }
+
+    pub fn learn(&mut self, b: &Block, demos: Option<&DemosConfig>) -> Option<LearnConfig> {
+        let s = config::check_entries(
+            &b.entries,
+            config::LEARN_KEYS,
+            "the `learn` block",
+            self.sink,
+        );
+        let get = Get(&s);
+        for key in config::LEARN_KEYS.iter().filter(|k| k.required()) {
+            if !get.has(key.name) && !b.entries.iter().any(|e| e.key.name == key.name) {
+                let example = match key.name {
+                    "algo" => "algo = sac",
+                    _ => "timesteps = 100000",
+                };
+                self.missing_key(b, key.name, example);
+            }
+        }
+        let algo = get.word("algo").and_then(Algo::parse);
+        let her = get.flag("her", false);
+        if let (Some(algo), Some(env)) = (algo, self.env) {
+            if let ActionSpace::Discrete(n) = env.action {
+                if !algo.supports_discrete() {
+                    let span = s["algo"].span;
+                    self.sink.push(
+                        Diagnostic::error(
+                            Code::AlgoActionSpace,
+                            span,
+                            format!(
+                                "`{}` cannot drive the discrete action space of `{}`",
+                                algo.name(),
+                                env.id
+                            ),
+                        )
+                        .with_label(format!(
+                            "{} needs continuous actions",
+                            algo.name().to_uppercase()
+                        ))
+                        .with_note(format!("`{}` has {n} discrete actions", env.id))
+                        .with_hint("use `algo = a2c` or `algo = ppo`"),
+                    );
+                }
+            }
+            if her {
+                let span = s["her"].span;
+                if !env.goal_env {
+                    self.sink.push(
+                        Diagnostic::error(
+                            Code::HerNeedsGoals,
+                            span,
+                            format!(
+                                "HER needs a goal-conditioned environment, and `{}` is not one",
+                                env.id
+                            ),
+                        )
+                        .with_label("no achieved/desired goal to relabel")
+                        .with_hint("remove `her = true`"),
+                    );
+                } else if !algo.off_policy() {
+                    self.sink.push(
+                        Diagnostic::error(
+                            Code::HerNeedsGoals,
+                            span,
+                            format!(
+                                "HER needs an off-policy algorithm, and `{}` is on-policy",
+                                algo.name()
+                            ),
+                        )
+                        .with_label("no replay buffer to relabel")
+                        .with_secondary(s["algo"].span, "on-policy algorithm")
+                        .with_hint("use `algo = sac` or `algo = tqc`"),
+                    );
+                }
+            }
+        }
+        let timesteps = get.int("timesteps", 0);
+        let cycles = get.int("cycles", 5);
+        if let (Some(t), true) = (s.get("timesteps"), timesteps > 0) {
+            if cycles > timesteps {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::OutOfRange,
+                        t.span,
+                        format!("{timesteps} timesteps cannot be split across {cycles} cycles"),
+                    )
+                    .with_label("fewer steps than cycles")
+                    .with_secondary(s.get("cycles").map_or(b.keyword, |c| c.span), "cycles"),
+                );
+            }
+        }
+        if let Some(set) = s.get("net") {
+            if get.ints("net").is_some_and(|v| v.is_empty()) {
+                self.sink.push(
+                    Diagnostic::error(Code::OutOfRange, set.span, "`net` needs at least one layer")
+                        .with_label("empty list"),
+                );
+            }
+        }
+        let frontier = match s.get("frontier").map(|x| &x.value) {
+            Some(Const::Sym(w)) if w == "naive_merge" => FrontierUpdate::NaiveMerge,
+            Some(Const::Call(_, args)) => {
+                FrontierUpdate::Merge(match args.first().and_then(Const::as_str) {
+                    Some("min") => Statistic::Min,
+                    Some("max") => Statistic::Max,
+                    _ => Statistic::Mean,
+                })
+            }
+            _ => FrontierUpdate::Replace,
+        };
+        let delta = get.num("delta", 1.0);
+        let frontier_size = get.int("frontier_size", demos.map_or(5, |d| d.count as u64)) as u32;
+        let algo = algo?;
+        Some(LearnConfig {
+            algo,
+            her,
+            timesteps,
+            cycles: cycles as u32,
+            net: get.ints("net").map_or(vec![256, 256], |v| {
+                v.into_iter().map(|n| n as u32).collect()
+            }),
+            lr: get.num("lr", 3e-4),
+            gamma: get.num("gamma", 0.99),
+            learning_starts: get.int("learning_starts", 100),
+            batch: get.int("batch", 256) as u32,
+            tau: get.num("tau", 0.005),
+            replay_size: get.int("replay_size", 1_000_000),
+            n_steps: get.int("n_steps", if algo == Algo::Ppo { 2048 } else { 5 }) as u32,
+            ent_coef: get.num("ent_coef", 0.0),
+            pga_lambda: get.num("pga_lambda", 0.5),
+            pga_bonus: get.num("pga_bonus", 1.0),
+            frontier,
+            frontier_size,
+            candidate_size: get.int("candidate_size", frontier_size as u64) as u32,
+            delta,
+            normalize: match get.word("normalize") {
+                Some("linear") => Normalization::Linear,
+                _ => Normalization::Tanh,
+            },
+            tolerance: get.num("tolerance", 1e-3 * delta),
+            convergence: get.num("convergence", 0.0),
+            normalize_obs: get.flag("normalize_obs", true),
+            normalize_reward: get.flag("normalize_reward", true),
+            seed: get.int("seed", 0),
+            eval_episodes: get.int("eval_episodes", 20) as u32,
+            eval_seeds: get
+                .ints("eval_seeds")
+                .unwrap_or_else(|| vec![0, 1, 2, 3, 4]),
+        })
+    }
+}

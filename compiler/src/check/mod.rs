@@ -1,0 +1,580 @@
+//! The checker: from a parsed file to a [`hir::Task`] and every diagnostic, in one pass.
+
+mod blocks;
+pub mod expr;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use stlc_grammar::{self as g, Item, Span};
+
+use crate::codes::Code;
+use crate::config::{self, Const};
+use crate::diagnostic::{Diagnostic, Sink};
+use crate::envs::{self, EnvSchema};
+use crate::hir::{self, Binding, Formula, Term};
+use crate::suggest;
+use crate::syntax_errors::syntax_diagnostic;
+use crate::types::Ty;
+use expr::{Checked, Mode, Scope, SignalEntry};
+
+/// What checking a file produced.
+#[derive(Debug, Clone)]
+pub struct CheckOutput {
+    /// The checked task, when there were no errors.
+    pub task: Option<hir::Task>,
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+impl CheckOutput {
+    pub fn has_errors(&self) -> bool {
+        self.diagnostics.iter().any(Diagnostic::is_error)
+    }
+}
+
+/// Checks the source of a `.task` file. `base_dir` resolves relative paths (demo files);
+/// `None` skips file-existence checks (e.g. an unsaved editor buffer).
+pub fn check_source(src: &str, base_dir: Option<&Path>) -> CheckOutput {
+    let mut sink = Sink::default();
+    let parsed = g::parse_file(src);
+    let had_syntax_errors = !parsed.errors.is_empty();
+    for e in &parsed.errors {
+        sink.push(syntax_diagnostic(e, src));
+    }
+    let tasks = &parsed.tree.tasks;
+    if tasks.is_empty() {
+        if !had_syntax_errors {
+            sink.push(
+                Diagnostic::error(
+                    Code::NoTask,
+                    Span::new(0, 0),
+                    "no task is declared in this file",
+                )
+                .with_label("expected `task NAME { ... }`")
+                .with_hint("start with `task my_task { env ... }`"),
+            );
+        }
+        return CheckOutput {
+            task: None,
+            diagnostics: sink.finish(),
+        };
+    }
+    for extra in &tasks[1..] {
+        sink.push(
+            Diagnostic::error(
+                Code::ExtraTask,
+                extra.name.span,
+                format!("a second task `{}` in the same file", extra.name.name),
+            )
+            .with_label("second task")
+            .with_secondary(tasks[0].name.span, "first task")
+            .with_hint("put each task in its own file"),
+        );
+    }
+    let task = TaskChecker::new(src, base_dir, &mut sink).task(&tasks[0]);
+    let task = if sink.has_errors() || had_syntax_errors {
+        None
+    } else {
+        task
+    };
+    CheckOutput {
+        task,
+        diagnostics: sink.finish(),
+    }
+}
+
+struct TaskChecker<'a> {
+    src: &'a str,
+    base_dir: Option<&'a Path>,
+    sink: &'a mut Sink,
+}
+
+/// The declarations of a task, sorted by kind, duplicates reported.
+#[derive(Default)]
+struct Decls<'t> {
+    env: Option<&'t g::EnvDecl>,
+    signals: Vec<&'t g::SignalDecl>,
+    specs: Vec<&'t g::SpecDecl>,
+    blocks: BTreeMap<&'static str, &'t g::Block>,
+}
+
+impl<'a> TaskChecker<'a> {
+    fn new(src: &'a str, base_dir: Option<&'a Path>, sink: &'a mut Sink) -> Self {
+        TaskChecker {
+            src,
+            base_dir,
+            sink,
+        }
+    }
+
+    fn task(&mut self, t: &g::Task) -> Option<hir::Task> {
+        let decls = self.collect(t);
+        let env = decls.env.and_then(|e| self.env(e));
+        let env_ok = decls.env.is_some() && env.is_some();
+
+        // Signals.
+        let mut entries: Vec<SignalEntry> = Vec::new();
+        let mut declared_tys: Vec<Option<Ty>> = Vec::new();
+        for s in &decls.signals {
+            let ty = self.signal_type(&s.ty);
+            declared_tys.push(ty);
+            entries.push(SignalEntry {
+                name: s.name.name.clone(),
+                ty: ty.unwrap_or(Ty::Error),
+                span: s.name.span,
+            });
+        }
+        let mut used = vec![false; entries.len()];
+        let mut signals = Vec::new();
+        for (i, s) in decls.signals.iter().enumerate() {
+            let mut scope = Scope {
+                env: env.as_ref().map(|e| &e.schema),
+                signals: &entries,
+                specs: &[],
+                mode: Mode::Binding { index: i },
+                sample_period: env.as_ref().and_then(|e| e.schema.sample_period),
+                used: &mut used,
+                sink: self.sink,
+            };
+            let checked = if env_ok || decls.env.is_none() {
+                scope.check(&s.value)
+            } else {
+                // The env is broken: bindings cannot be checked against it, and every
+                // `obs.x` would repeat the env error.
+                Checked::Error
+            };
+            let binding = self.binding(s, declared_tys[i], checked);
+            signals.push(hir::Signal {
+                name: s.name.name.clone(),
+                ty: declared_tys[i].unwrap_or(Ty::Error),
+                binding: binding.unwrap_or(Binding::External),
+            });
+        }
+
+        // Specs.
+        let mut specs: Vec<hir::Spec> = Vec::new();
+        let mut spec_formulas: Vec<(String, Formula)> = Vec::new();
+        for s in &decls.specs {
+            let attrs =
+                config::check_entries(&s.attrs, config::SPEC_ATTRS, "spec attributes", self.sink);
+            let used_before = used.clone();
+            let mut scope = Scope {
+                env: env.as_ref().map(|e| &e.schema),
+                signals: &entries,
+                specs: &spec_formulas,
+                mode: Mode::Spec,
+                sample_period: env.as_ref().and_then(|e| e.schema.sample_period),
+                used: &mut used,
+                sink: self.sink,
+            };
+            let Some(formula) = scope.formula(&s.body) else {
+                continue;
+            };
+            if !mentions_signal(&formula) {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::ConstantFormula,
+                        s.body.span,
+                        format!("spec `{}` does not depend on any signal", s.name.name),
+                    )
+                    .with_label("the same robustness for every trajectory")
+                    .with_hint("compare a signal, e.g. `eventually (d < 0.05)`"),
+                );
+            }
+            let _ = used_before;
+            let (scale, inferred) = match attrs.get("scale").and_then(|s| s.value.as_f64()) {
+                Some(v) => (v, false),
+                None => (infer_scale(&formula), true),
+            };
+            spec_formulas.push((s.name.name.clone(), formula.clone()));
+            specs.push(hir::Spec {
+                name: s.name.name.clone(),
+                formula,
+                scale,
+                scale_inferred: inferred,
+                source: self.src[s.body.span.range()].to_string(),
+            });
+        }
+
+        // Blocks.
+        let demos_block = decls.blocks.get("demos").copied();
+        let reward_block = decls.blocks.get("reward").copied();
+        let learn_block = decls.blocks.get("learn").copied();
+        let mut cfg = blocks::BlockChecker {
+            sink: self.sink,
+            base_dir: self.base_dir,
+            env: env.as_ref().map(|e| &e.schema),
+            signals: &signals,
+        };
+        let demos = demos_block.map(|b| cfg.demos(b));
+        let reward = reward_block.map(|b| cfg.reward(b));
+        let learn = learn_block.map(|b| cfg.learn(b, demos.as_ref().and_then(|d| d.as_ref())));
+
+        // Missing sections, reported once at the task name.
+        let mut missing = Vec::new();
+        if decls.env.is_none() {
+            missing.push(("env", "env panda_gym \"PandaReach-v3\""));
+        }
+        if decls.specs.is_empty() {
+            missing.push(("spec", "spec reach = eventually (d < 0.05)"));
+        }
+        for (kind, example) in [
+            ("demos", "demos { source = expert, count = 5 }"),
+            ("reward", "reward { model = mlp[200, 200], range = 1.0 }"),
+            ("learn", "learn { algo = sac, timesteps = 10000 }"),
+        ] {
+            if !decls.blocks.contains_key(kind) {
+                missing.push((kind, example));
+            }
+        }
+        for (kind, example) in &missing {
+            let what = if *kind == "spec" {
+                "at least one `spec`".to_string()
+            } else {
+                format!(
+                    "a `{kind}` {}",
+                    if *kind == "env" {
+                        "declaration"
+                    } else {
+                        "block"
+                    }
+                )
+            };
+            self.sink.push(
+                Diagnostic::error(
+                    Code::MissingSection,
+                    t.name.span,
+                    format!(
+                        "task `{}` has no {}",
+                        t.name.name,
+                        what.trim_start_matches("a ")
+                            .trim_start_matches("at least one ")
+                    ),
+                )
+                .with_label(format!("needs {what}"))
+                .with_hint(format!("add, for example: `{example}`")),
+            );
+        }
+
+        // Unused signals.
+        for (i, s) in decls.signals.iter().enumerate() {
+            if !used[i] && declared_tys[i].is_some() {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::UnusedSignal,
+                        s.name.span,
+                        format!("signal `{}` is never used", s.name.name),
+                    )
+                    .with_label("declared here")
+                    .with_hint("use it in a spec, or remove it"),
+                );
+            }
+        }
+
+        Some(hir::Task {
+            name: t.name.name.clone(),
+            env: env?,
+            signals,
+            specs,
+            demos: demos??,
+            reward: reward??,
+            learn: learn??,
+        })
+    }
+
+    fn collect<'t>(&mut self, t: &'t g::Task) -> Decls<'t> {
+        let mut d = Decls::default();
+        let mut names: BTreeMap<&str, (Span, &str)> = BTreeMap::new();
+        let mut dup = |sink: &mut Sink, name: &'t g::Ident, what: &'static str| -> bool {
+            if let Some((first, first_what)) = names.get(name.name.as_str()) {
+                sink.push(
+                    Diagnostic::error(
+                        Code::Duplicate,
+                        name.span,
+                        format!("`{}` is declared twice", name.name),
+                    )
+                    .with_label(format!("{what} redeclared here"))
+                    .with_secondary(*first, format!("first declared here as a {first_what}"))
+                    .with_hint("give it another name"),
+                );
+                false
+            } else {
+                names.insert(&name.name, (name.span, what));
+                true
+            }
+        };
+        for item in &t.items {
+            match item {
+                Item::Env(e) => match d.env {
+                    Some(first) => self.sink.push(
+                        Diagnostic::error(
+                            Code::Duplicate,
+                            e.kind.span,
+                            "a task has one environment",
+                        )
+                        .with_label("second `env`")
+                        .with_secondary(first.kind.span, "first `env`"),
+                    ),
+                    None => d.env = Some(e),
+                },
+                Item::Signal(s) => {
+                    if dup(self.sink, &s.name, "signal") {
+                        d.signals.push(s);
+                    }
+                }
+                Item::Spec(s) => {
+                    if dup(self.sink, &s.name, "spec") {
+                        d.specs.push(s);
+                    }
+                }
+                Item::Block(b) => {
+                    let kw = b.kind.keyword();
+                    if let Some(first) = d.blocks.get(kw) {
+                        self.sink.push(
+                            Diagnostic::error(
+                                Code::Duplicate,
+                                b.keyword,
+                                format!("a second `{kw}` block"),
+                            )
+                            .with_label("duplicate block")
+                            .with_secondary(first.keyword, "first block")
+                            .with_hint("merge the two blocks"),
+                        );
+                    } else {
+                        d.blocks.insert(kw, b);
+                    }
+                }
+                Item::Error(_) => {}
+            }
+        }
+        d
+    }
+
+    fn env(&mut self, e: &g::EnvDecl) -> Option<hir::Env> {
+        let families = envs::families();
+        let Some(family) = envs::family(&e.kind.name) else {
+            let hint = suggest::did_you_mean(&e.kind.name, families.iter().map(|f| f.kind));
+            let list = families
+                .iter()
+                .map(|f| format!("`{}`", f.kind))
+                .collect::<Vec<_>>()
+                .join(", ");
+            self.sink.push(
+                Diagnostic::error(
+                    Code::UnknownEnvKind,
+                    e.kind.span,
+                    format!("unknown environment kind `{}`", e.kind.name),
+                )
+                .with_label("not an environment kind")
+                .with_hint_opt(hint)
+                .with_note(format!("the kinds are {list}")),
+            );
+            return None;
+        };
+        let ids = || {
+            family
+                .ids
+                .iter()
+                .map(|i| format!("\"{i}\""))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let Some(id) = &e.id else {
+            self.sink.push(
+                Diagnostic::error(
+                    Code::UnknownEnvId,
+                    e.kind.span,
+                    format!("`{}` needs an environment id", family.kind),
+                )
+                .with_label("which environment?")
+                .with_hint(format!("write `env {} \"{}\"`", family.kind, family.ids[0]))
+                .with_note(format!("the ids are {}", ids())),
+            );
+            return None;
+        };
+        if !family.ids.contains(&id.value.as_str()) {
+            let hint = suggest::did_you_mean(&id.value, family.ids.iter().copied());
+            let other = families
+                .iter()
+                .find(|f| f.ids.contains(&id.value.as_str()))
+                .map(|f| format!("`{}` is a `{}` environment", id.value, f.kind));
+            self.sink.push(
+                Diagnostic::error(
+                    Code::UnknownEnvId,
+                    id.span,
+                    format!("`{}` has no environment \"{}\"", family.kind, id.value),
+                )
+                .with_label("unknown id")
+                .with_hint_opt(hint.or(other))
+                .with_note(format!("the ids are {}", ids())),
+            );
+            return None;
+        }
+        let settings =
+            config::check_entries(&e.options, family.options, "the env options", self.sink);
+        // Options with constraints across keys.
+        if let Some(s) = settings.get("use_latch") {
+            if id.value != "Door" {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::BadEnvOption,
+                        s.key_span,
+                        "`use_latch` only applies to `Door`",
+                    )
+                    .with_label("not an option of this environment"),
+                );
+            }
+        }
+        if let Some(s) = settings.get("map") {
+            if id.value == "FrozenLake8x8-v1" && s.value.as_str() == Some("4x4") {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::BadEnvOption,
+                        s.span,
+                        "`FrozenLake8x8-v1` is the 8x8 lake",
+                    )
+                    .with_label("conflicts with the id")
+                    .with_hint("use `env gymnasium \"FrozenLake-v1\" { map = \"4x4\" }`"),
+                );
+            }
+        }
+        if let Some(s) = settings.get("is_slippery") {
+            if s.value.as_bool() == Some(true) {
+                self.sink.push(
+                    Diagnostic::error(Code::NonDeterministic, s.span, "the lake is slippery")
+                        .with_label("moves become random")
+                        .with_note("the paper's FrozenLake results are on the deterministic lake"),
+                );
+            }
+        }
+        let lookup = |k: &str| settings.get(k).map(|s| s.value.clone());
+        let schema: EnvSchema = (family.build)(&id.value, &lookup);
+        Some(hir::Env {
+            schema,
+            options: settings
+                .into_iter()
+                .map(|(k, s)| (k, s.value))
+                .collect::<Vec<(String, Const)>>(),
+        })
+    }
+
+    fn signal_type(&mut self, ty: &g::TypeExpr) -> Option<Ty> {
+        match Ty::parse(&ty.name.name) {
+            Some(Ty::Time) | None => {
+                let known = ["scalar", "bool", "vec2", "vec3", "vec4", "vec6", "vec7"];
+                let hint = suggest::did_you_mean(&ty.name.name, known).or_else(|| {
+                    (ty.name.name == "time").then(|| {
+                        "times come from `first_time(...)` inside specs; a signal is `scalar`"
+                            .to_string()
+                    })
+                });
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::UnknownType,
+                        ty.name.span,
+                        format!("unknown signal type `{}`", ty.name.name),
+                    )
+                    .with_label("not a type")
+                    .with_hint_opt(hint)
+                    .with_note("signal types are `scalar`, `bool` and `vecN` (1 <= N <= 64)"),
+                );
+                None
+            }
+            t => t,
+        }
+    }
+
+    fn binding(
+        &mut self,
+        s: &g::SignalDecl,
+        declared: Option<Ty>,
+        checked: Checked,
+    ) -> Option<Binding> {
+        let declared = declared?;
+        let (found, binding) = match checked {
+            Checked::Error => return None,
+            Checked::Term(t, ty) => (ty, Binding::Term(t)),
+            Checked::Formula(f) => (Ty::Bool, Binding::Condition(f)),
+        };
+        if found == declared || (found == Ty::Time && declared == Ty::Scalar) {
+            return Some(binding);
+        }
+        let hint = match (declared, found) {
+            (Ty::Scalar, Ty::Vec(_)) => Some("reduce it: `norm(...)` or `...[i]`".to_string()),
+            (_, _) => Some(format!("declare it as `{found}`")),
+        };
+        self.sink.push(
+            Diagnostic::error(
+                Code::SignalType,
+                s.value.span,
+                format!(
+                    "signal `{}` is declared `{declared}` but bound to a {found}",
+                    s.name.name
+                ),
+            )
+            .with_label(format!("this is a {found}"))
+            .with_secondary(s.ty.name.span, format!("declared `{declared}` here"))
+            .with_hint_opt(hint),
+        );
+        None
+    }
+}
+
+/// Whether a formula depends on the trace at all.
+fn mentions_signal(f: &Formula) -> bool {
+    fn term(t: &Term) -> bool {
+        match t {
+            Term::Const(_) => false,
+            Term::Signal(_) | Term::Obs(_) => true,
+            Term::Index(a, _) | Term::Neg(a) | Term::Abs(a) | Term::Norm(a) => term(a),
+            Term::Arith(_, a, b) | Term::Dot(a, b) => term(a) || term(b),
+            Term::Min(v) | Term::Max(v) => v.iter().any(term),
+            Term::FirstTime(f) => mentions_signal(f),
+        }
+    }
+    match f {
+        Formula::Const(_) => false,
+        Formula::Pred(_, a, b) => term(a) || term(b),
+        Formula::BoolSignal(_) | Formula::BoolObs(_) => true,
+        Formula::Not(a) | Formula::Temporal(_, _, a) => mentions_signal(a),
+        Formula::And(v) | Formula::Or(v) => v.iter().any(mentions_signal),
+        Formula::Implies(a, b) | Formula::TemporalBinary(_, _, a, b) => {
+            mentions_signal(a) || mentions_signal(b)
+        }
+    }
+}
+
+/// The default normalisation scale of a spec: the magnitude of the constant its
+/// predicates compare against (δ for `d < δ`, T for `first_time(..) <= T`), when there is
+/// exactly one; 1 otherwise. Constants inside `first_time(...)` do not count: they are
+/// thresholds of the inner condition, not of the spec's value.
+pub fn infer_scale(f: &Formula) -> f64 {
+    fn visit(f: &Formula, out: &mut Vec<f64>) {
+        match f {
+            Formula::Pred(_, a, b) => {
+                for t in [a, b] {
+                    if let Term::Const(c) = t {
+                        if c.is_finite() && *c != 0.0 {
+                            out.push(c.abs());
+                        }
+                    }
+                }
+            }
+            Formula::Not(a) | Formula::Temporal(_, _, a) => visit(a, out),
+            Formula::And(v) | Formula::Or(v) => v.iter().for_each(|g| visit(g, out)),
+            Formula::Implies(a, b) | Formula::TemporalBinary(_, _, a, b) => {
+                visit(a, out);
+                visit(b, out);
+            }
+            Formula::Const(_) | Formula::BoolSignal(_) | Formula::BoolObs(_) => {}
+        }
+    }
+    let mut consts = Vec::new();
+    visit(f, &mut consts);
+    consts.sort_by(f64::total_cmp);
+    consts.dedup();
+    match consts.as_slice() {
+        [c] => *c,
+        _ => 1.0,
+    }
+}

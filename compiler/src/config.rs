@@ -1,0 +1,691 @@
+//! Keys, values and ranges of option lists and the `demos` / `reward` / `learn` blocks.
+//!
+//! Each block is described by a table of [`KeySpec`]s: the checker validates against it,
+//! `stlc show` prints defaults from it, and the language server's hovers and completions
+//! read it, so the three can never disagree.
+
+use std::collections::BTreeMap;
+
+use stlc_grammar::{Entry, ExprKind, Span, UnaryOp, Value};
+
+use crate::codes::Code;
+use crate::diagnostic::{Diagnostic, Sink};
+use crate::suggest;
+
+/// A constant value as written in a block.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Const {
+    Num(f64),
+    Bool(bool),
+    Str(String),
+    /// A bare word: `expert`, `tqc`, `mean`.
+    Sym(String),
+    /// `merge(mean)`, `file("demos.npz")`.
+    Call(String, Vec<Const>),
+    /// `mlp[16, 16]`.
+    Index(String, Vec<Const>),
+    List(Vec<Const>),
+    /// `obs.achieved_goal`.
+    Obs(String, Span),
+}
+
+impl Const {
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            Const::Num(n) => Some(*n),
+            _ => None,
+        }
+    }
+
+    pub fn as_bool(&self) -> Option<bool> {
+        match self {
+            Const::Bool(b) => Some(*b),
+            _ => None,
+        }
+    }
+
+    pub fn as_str(&self) -> Option<&str> {
+        match self {
+            Const::Str(s) | Const::Sym(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// What kind of value this is, for "expected X, found Y".
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            Const::Num(n) if n.fract() == 0.0 => "an integer",
+            Const::Num(_) => "a number",
+            Const::Bool(_) => "a boolean",
+            Const::Str(_) => "a string",
+            Const::Sym(_) => "a name",
+            Const::Call(..) => "a call",
+            Const::Index(..) => "an indexed name",
+            Const::List(_) => "a list",
+            Const::Obs(..) => "an observation",
+        }
+    }
+}
+
+/// What a key accepts.
+#[derive(Debug, Clone, Copy)]
+pub enum ValueKind {
+    Int {
+        min: i64,
+    },
+    Float {
+        min: f64,
+        min_incl: bool,
+        max: f64,
+        max_incl: bool,
+    },
+    Bool,
+    /// A string from the list (any string when the list is empty).
+    Str(&'static [&'static str]),
+    /// A bare word from the list.
+    Sym(&'static [&'static str]),
+    IntList {
+        min: i64,
+    },
+    /// `replace`, `merge(min|max|mean)`, `naive_merge`.
+    Frontier,
+    /// `mlp[h1, h2, ...]` or `gp`.
+    RewardModel,
+    /// `expert`, `scripted` or `file("path")`.
+    DemoSource,
+    /// `[obs.a, obs.b]`.
+    ObsList,
+}
+
+impl ValueKind {
+    /// The allowed values, in words.
+    pub fn describe(&self) -> String {
+        match self {
+            ValueKind::Int { min } => format!("an integer >= {min}"),
+            ValueKind::Float {
+                min,
+                min_incl,
+                max,
+                max_incl,
+            } => {
+                let lo = if *min_incl { '[' } else { '(' };
+                let hi = if *max_incl { ']' } else { ')' };
+                if max.is_infinite() {
+                    if *min_incl {
+                        format!("a number >= {min}")
+                    } else {
+                        format!("a number > {min}")
+                    }
+                } else {
+                    format!("a number in {lo}{min}, {max}{hi}")
+                }
+            }
+            ValueKind::Bool => "`true` or `false`".into(),
+            ValueKind::Str([]) => "a string".into(),
+            ValueKind::Str(c) => one_of(c, true),
+            ValueKind::Sym(c) => one_of(c, false),
+            ValueKind::IntList { min } => format!("a list of integers >= {min}"),
+            ValueKind::Frontier => "`replace`, `merge(min|max|mean)` or `naive_merge`".into(),
+            ValueKind::RewardModel => "`mlp[h1, h2, ...]` or `gp`".into(),
+            ValueKind::DemoSource => "`expert`, `scripted` or `file(\"path.npz\")`".into(),
+            ValueKind::ObsList => "a list of observations `[obs.a, obs.b]`".into(),
+        }
+    }
+}
+
+fn one_of(choices: &[&str], quoted: bool) -> String {
+    let q = |c: &&str| {
+        if quoted {
+            format!("`\"{c}\"`")
+        } else {
+            format!("`{c}`")
+        }
+    };
+    match choices {
+        [one] => q(one),
+        _ => format!(
+            "one of {}",
+            choices.iter().map(q).collect::<Vec<_>>().join(", ")
+        ),
+    }
+}
+
+/// One key of a block or option list.
+#[derive(Debug, Clone, Copy)]
+pub struct KeySpec {
+    pub name: &'static str,
+    pub kind: ValueKind,
+    pub doc: &'static str,
+    /// How the default is written, for docs and hovers ("required" when there is none).
+    pub default: &'static str,
+}
+
+impl KeySpec {
+    pub const fn new(
+        name: &'static str,
+        kind: ValueKind,
+        doc: &'static str,
+        default: &'static str,
+    ) -> KeySpec {
+        KeySpec {
+            name,
+            kind,
+            doc,
+            default,
+        }
+    }
+
+    pub fn required(&self) -> bool {
+        self.default == "required"
+    }
+}
+
+const fn float(min: f64, min_incl: bool, max: f64, max_incl: bool) -> ValueKind {
+    ValueKind::Float {
+        min,
+        min_incl,
+        max,
+        max_incl,
+    }
+}
+
+const POS: ValueKind = float(0.0, false, f64::INFINITY, false);
+const NONNEG: ValueKind = float(0.0, true, f64::INFINITY, false);
+
+pub const DEMOS_KEYS: &[KeySpec] = &[
+    KeySpec::new("source", ValueKind::DemoSource, "Where demonstrations come from: an RL `expert` trained on the environment's dense reward, a `scripted` controller, or a recorded `file(\"demos.npz\")` (relative to the task file).", "expert"),
+    KeySpec::new("count", ValueKind::Int { min: 1 }, "Number of demonstrations.", "5"),
+    KeySpec::new("successful", ValueKind::Int { min: 0 }, "How many of the generated demonstrations succeed (the rest are deliberately suboptimal, as in the paper).", "count"),
+    KeySpec::new("expert_steps", ValueKind::Int { min: 1 }, "Training steps of the RL expert.", "100000"),
+    KeySpec::new("seed", ValueKind::Int { min: 0 }, "Seed for generating demonstrations.", "0"),
+];
+
+pub const REWARD_KEYS: &[KeySpec] = &[
+    KeySpec::new("model", ValueKind::RewardModel, "Reward model: an MLP with the given hidden sizes, or an exact Gaussian process (ScaleKernel(RBF)).", "mlp[200, 200]"),
+    KeySpec::new("range", POS, "The inferred rewards are scaled into [-range, range] (the paper's Δ_R).", "1.0"),
+    KeySpec::new("inputs", ValueKind::ObsList, "Observations the reward model reads; goal environments default to achieved and desired goal (so HER can score relabelled goals), others to the observations the signals read.", "derived"),
+    KeySpec::new("samples", ValueKind::Int { min: 0 }, "Gaussian samples drawn around each demonstrated state (k).", "20"),
+    KeySpec::new("sigma", POS, "Standard deviation of those samples (σ).", "0.03"),
+    KeySpec::new("epochs", ValueKind::Int { min: 1 }, "Training epochs of the reward model per cycle.", "200"),
+    KeySpec::new("lr", float(0.0, false, 1.0, true), "Learning rate of the reward model.", "1e-3"),
+];
+
+pub const LEARN_KEYS: &[KeySpec] = &[
+    KeySpec::new("algo", ValueKind::Sym(&["tqc", "sac", "a2c", "ppo"]), "The RL algorithm.", "required"),
+    KeySpec::new("her", ValueKind::Bool, "Hindsight experience replay (goal environments, off-policy algorithms).", "false"),
+    KeySpec::new("timesteps", ValueKind::Int { min: 1 }, "Total environment steps, split evenly across the cycles.", "required"),
+    KeySpec::new("cycles", ValueKind::Int { min: 1 }, "AL-STL cycles (reward refit, training, frontier update).", "5"),
+    KeySpec::new("net", ValueKind::IntList { min: 1 }, "Hidden layer sizes of the policy and value networks.", "[256, 256]"),
+    KeySpec::new("lr", float(0.0, false, 1.0, true), "Learning rate.", "3e-4"),
+    KeySpec::new("gamma", float(0.0, false, 1.0, true), "Discount factor γ.", "0.99"),
+    KeySpec::new("learning_starts", ValueKind::Int { min: 0 }, "Steps collected before off-policy training starts.", "100"),
+    KeySpec::new("batch", ValueKind::Int { min: 1 }, "Minibatch size.", "256"),
+    KeySpec::new("tau", float(0.0, false, 1.0, true), "Polyak averaging coefficient τ of the target networks.", "0.005"),
+    KeySpec::new("replay_size", ValueKind::Int { min: 1 }, "Replay buffer capacity (off-policy algorithms).", "1000000"),
+    KeySpec::new("n_steps", ValueKind::Int { min: 1 }, "Rollout length per update (A2C, PPO).", "5 (A2C), 2048 (PPO)"),
+    KeySpec::new("ent_coef", NONNEG, "Entropy coefficient (A2C, PPO; SAC and TQC tune it automatically).", "0.0"),
+    KeySpec::new("pga_lambda", float(0.0, true, 1.0, false), "PGA's penalty λ on robustness differences between specs.", "0.5"),
+    KeySpec::new("pga_bonus", NONNEG, "Weight β of the PGA bonus added to the reward at the end of an episode.", "1.0"),
+    KeySpec::new("frontier", ValueKind::Frontier, "How the frontier is updated from the candidate rollouts each cycle.", "replace"),
+    KeySpec::new("frontier_size", ValueKind::Int { min: 1 }, "Size of the frontier buffer |F|.", "demos.count"),
+    KeySpec::new("candidate_size", ValueKind::Int { min: 1 }, "Rollouts collected per cycle |C|.", "frontier_size"),
+    KeySpec::new("delta", POS, "Each spec's robustness is normalised into [-delta, delta] (Δ).", "1.0"),
+    KeySpec::new("normalize", ValueKind::Sym(&["tanh", "linear"]), "Robustness normalisation: delta·tanh(ρ/scale), or piecewise-linear clipping at ±scale.", "tanh"),
+    KeySpec::new("tolerance", NONNEG, "Robustness differences at most this large add no edge to a performance graph (ε).", "1e-3 · delta"),
+    KeySpec::new("convergence", NONNEG, "Stop when the frontier and candidate statistics differ by less than this (η); 0 never stops early.", "0"),
+    KeySpec::new("normalize_obs", ValueKind::Bool, "Normalise observations (VecNormalize).", "true"),
+    KeySpec::new("normalize_reward", ValueKind::Bool, "Normalise rewards (VecNormalize).", "true"),
+    KeySpec::new("seed", ValueKind::Int { min: 0 }, "Training seed.", "0"),
+    KeySpec::new("eval_episodes", ValueKind::Int { min: 1 }, "Evaluation episodes per seed.", "20"),
+    KeySpec::new("eval_seeds", ValueKind::IntList { min: 0 }, "Evaluation seeds.", "[0, 1, 2, 3, 4]"),
+];
+
+pub const SPEC_ATTRS: &[KeySpec] = &[KeySpec::new(
+    "scale",
+    POS,
+    "Robustness scale used by normalisation (ρ/scale); by default the constant the spec compares against.",
+    "inferred",
+)];
+
+/// Evaluates an entry's value to a constant, or reports why it is not one.
+pub fn eval_const(value: &Value, sink: &mut Sink) -> Option<Const> {
+    match value {
+        Value::List(items, _) => {
+            let mut out = Vec::with_capacity(items.len());
+            for e in items {
+                out.push(eval_expr(e, sink)?);
+            }
+            Some(Const::List(out))
+        }
+        Value::Expr(e) => eval_expr(e, sink),
+    }
+}
+
+fn eval_expr(e: &stlc_grammar::Expr, sink: &mut Sink) -> Option<Const> {
+    Some(match &e.kind {
+        ExprKind::Number(n) => Const::Num(finite(*n, e.span, sink)?),
+        ExprKind::Inf => Const::Num(f64::INFINITY),
+        ExprKind::Bool(b) => Const::Bool(*b),
+        ExprKind::Str(s) => Const::Str(s.clone()),
+        ExprKind::Name(n) => Const::Sym(n.name.clone()),
+        ExprKind::Unary(UnaryOp::Neg, inner) => match eval_expr(inner, sink)? {
+            Const::Num(n) => Const::Num(-n),
+            other => {
+                sink.push(
+                    Diagnostic::error(
+                        Code::WrongType,
+                        e.span,
+                        format!("cannot negate {}", other.kind_name()),
+                    )
+                    .with_label("`-` needs a number"),
+                );
+                return None;
+            }
+        },
+        ExprKind::Call(f, args) => {
+            let mut out = Vec::with_capacity(args.len());
+            for a in args {
+                out.push(eval_expr(a, sink)?);
+            }
+            Const::Call(f.name.clone(), out)
+        }
+        ExprKind::Index(base, args) => {
+            let ExprKind::Name(n) = &base.kind else {
+                return not_const(e, sink);
+            };
+            let mut out = Vec::with_capacity(args.len());
+            for a in args {
+                out.push(eval_expr(a, sink)?);
+            }
+            Const::Index(n.name.clone(), out)
+        }
+        ExprKind::Field(base, f) => match &base.kind {
+            ExprKind::Name(n) if n.name == "obs" => Const::Obs(f.name.clone(), f.span),
+            _ => return not_const(e, sink),
+        },
+        ExprKind::Error => return None,
+        ExprKind::TooDeep => {
+            sink.push(Diagnostic::error(
+                Code::TooDeep,
+                e.span,
+                "expression nested too deeply",
+            ));
+            return None;
+        }
+        _ => return not_const(e, sink),
+    })
+}
+
+fn finite(n: f64, span: Span, sink: &mut Sink) -> Option<f64> {
+    if n.is_finite() {
+        Some(n)
+    } else {
+        sink.push(
+            Diagnostic::error(Code::BadNumber, span, "number literal is too large")
+                .with_label("does not fit in a 64-bit float"),
+        );
+        None
+    }
+}
+
+fn not_const<T>(e: &stlc_grammar::Expr, sink: &mut Sink) -> Option<T> {
+    sink.push(
+        Diagnostic::error(Code::WrongType, e.span, "expected a constant value")
+            .with_label("this is an expression")
+            .with_hint(
+                "option values are numbers, strings, names, lists, or calls such as `merge(mean)`",
+            ),
+    );
+    None
+}
+
+/// A checked value with the span it was written at.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setting {
+    pub value: Const,
+    pub span: Span,
+    pub key_span: Span,
+}
+
+/// Checks `entries` against `specs`: unknown keys (with "did you mean"), duplicates,
+/// types and ranges. Returns the valid settings by key.
+pub fn check_entries(
+    entries: &[Entry],
+    specs: &[KeySpec],
+    what: &str,
+    sink: &mut Sink,
+) -> BTreeMap<String, Setting> {
+    let mut out: BTreeMap<String, Setting> = BTreeMap::new();
+    let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
+    for entry in entries {
+        let key = entry.key.name.as_str();
+        if let Some(first) = seen.get(key) {
+            sink.push(
+                Diagnostic::error(
+                    Code::DuplicateKey,
+                    entry.key.span,
+                    format!("`{key}` is set twice in {what}"),
+                )
+                .with_label("set again here")
+                .with_secondary(*first, "first set here")
+                .with_hint("remove one of them"),
+            );
+            continue;
+        }
+        seen.insert(key, entry.key.span);
+        let Some(spec) = specs.iter().find(|s| s.name == key) else {
+            let names = specs.iter().map(|s| s.name);
+            let hint = suggest::did_you_mean(key, names);
+            let known = specs
+                .iter()
+                .map(|s| format!("`{}`", s.name))
+                .collect::<Vec<_>>()
+                .join(", ");
+            sink.push(
+                Diagnostic::error(
+                    Code::UnknownKey,
+                    entry.key.span,
+                    format!("unknown key `{key}` in {what}"),
+                )
+                .with_label("not a key of this block")
+                .with_hint_opt(hint)
+                .with_note(format!("the keys are {known}")),
+            );
+            continue;
+        };
+        let Some(value) = eval_const(&entry.value, sink) else {
+            continue;
+        };
+        if validate(&value, spec, entry.value.span(), what, sink) {
+            out.insert(
+                key.to_string(),
+                Setting {
+                    value,
+                    span: entry.value.span(),
+                    key_span: entry.key.span,
+                },
+            );
+        }
+    }
+    out
+}
+
+fn wrong_type(spec: &KeySpec, v: &Const, span: Span, what: &str) -> Diagnostic {
+    Diagnostic::error(
+        Code::WrongType,
+        span,
+        format!(
+            "`{}` in {what} expects {}, found {}",
+            spec.name,
+            spec.kind.describe(),
+            v.kind_name()
+        ),
+    )
+    .with_label(format!("expected {}", spec.kind.describe()))
+}
+
+fn out_of_range(spec: &KeySpec, n: f64, span: Span, what: &str) -> Diagnostic {
+    Diagnostic::error(
+        Code::OutOfRange,
+        span,
+        format!(
+            "`{}` in {what} must be {}, found {n}",
+            spec.name,
+            spec.kind.describe()
+        ),
+    )
+    .with_label("out of range")
+    .with_note(spec.doc)
+}
+
+fn validate(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) -> bool {
+    let int_ok = |n: f64, min: i64, sink: &mut Sink| -> bool {
+        if n.fract() != 0.0 || n.is_infinite() {
+            sink.push(
+                Diagnostic::error(
+                    Code::WrongType,
+                    span,
+                    format!(
+                        "`{}` in {what} must be a whole number, found {n}",
+                        spec.name
+                    ),
+                )
+                .with_label("not an integer"),
+            );
+            false
+        } else if n < min as f64 || n > 9.007_199_254_740_992e15 {
+            sink.push(out_of_range(spec, n, span, what));
+            false
+        } else {
+            true
+        }
+    };
+    match (spec.kind, v) {
+        (ValueKind::Int { min }, Const::Num(n)) => int_ok(*n, min, sink),
+        (
+            ValueKind::Float {
+                min,
+                min_incl,
+                max,
+                max_incl,
+            },
+            Const::Num(n),
+        ) => {
+            let lo_ok = if min_incl { *n >= min } else { *n > min };
+            let hi_ok = if max_incl { *n <= max } else { *n < max };
+            if lo_ok && hi_ok && n.is_finite() {
+                true
+            } else {
+                sink.push(out_of_range(spec, *n, span, what));
+                false
+            }
+        }
+        (ValueKind::Bool, Const::Bool(_)) => true,
+        (ValueKind::Str(choices), Const::Str(s)) => {
+            choice_ok(s, choices, true, spec, span, what, sink)
+        }
+        (ValueKind::Str(choices), Const::Sym(s)) if choices.contains(&s.as_str()) => {
+            sink.push(
+                wrong_type(spec, v, span, what)
+                    .with_hint(format!("write it as a string: `\"{s}\"`")),
+            );
+            false
+        }
+        (ValueKind::Sym(choices), Const::Sym(s)) => {
+            choice_ok(s, choices, false, spec, span, what, sink)
+        }
+        (ValueKind::Sym(choices), Const::Str(s)) if choices.contains(&s.as_str()) => {
+            sink.push(
+                wrong_type(spec, v, span, what)
+                    .with_hint(format!("write it without quotes: `{s}`")),
+            );
+            false
+        }
+        (ValueKind::IntList { min }, Const::List(items)) => items.iter().all(|i| match i {
+            Const::Num(n) => int_ok(*n, min, sink),
+            other => {
+                sink.push(wrong_type(spec, other, span, what));
+                false
+            }
+        }),
+        (ValueKind::Frontier, _) => frontier_ok(v, spec, span, what, sink),
+        (ValueKind::RewardModel, _) => reward_model_ok(v, spec, span, what, sink),
+        (ValueKind::DemoSource, _) => demo_source_ok(v, spec, span, what, sink),
+        (ValueKind::ObsList, Const::List(items)) => items.iter().all(|i| match i {
+            Const::Obs(..) => true,
+            other => {
+                sink.push(wrong_type(spec, other, span, what));
+                false
+            }
+        }),
+        _ => {
+            sink.push(wrong_type(spec, v, span, what));
+            false
+        }
+    }
+}
+
+fn choice_ok(
+    s: &str,
+    choices: &[&str],
+    quoted: bool,
+    spec: &KeySpec,
+    span: Span,
+    what: &str,
+    sink: &mut Sink,
+) -> bool {
+    if choices.is_empty() || choices.contains(&s) {
+        return true;
+    }
+    let code = if spec.name == "algo" {
+        Code::UnknownAlgo
+    } else {
+        Code::UnknownChoice
+    };
+    let hint = suggest::did_you_mean(s, choices.iter().copied());
+    let shown = if quoted {
+        format!("\"{s}\"")
+    } else {
+        s.to_string()
+    };
+    sink.push(
+        Diagnostic::error(
+            code,
+            span,
+            format!("`{shown}` is not a valid `{}` in {what}", spec.name),
+        )
+        .with_label(format!("expected {}", spec.kind.describe()))
+        .with_hint_opt(hint),
+    );
+    false
+}
+
+const STATS: &[&str] = &["min", "max", "mean"];
+
+fn frontier_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) -> bool {
+    match v {
+        Const::Sym(s) if s == "replace" || s == "naive_merge" => true,
+        Const::Call(f, args) if f == "merge" => match args.as_slice() {
+            [Const::Sym(stat)] if STATS.contains(&stat.as_str()) => true,
+            [Const::Sym(stat)] => {
+                sink.push(
+                    Diagnostic::error(
+                        Code::UnknownChoice,
+                        span,
+                        format!("`{stat}` is not a merge statistic"),
+                    )
+                    .with_label("expected `min`, `max` or `mean`")
+                    .with_hint_opt(suggest::did_you_mean(stat, STATS.iter().copied())),
+                );
+                false
+            }
+            _ => {
+                sink.push(
+                    Diagnostic::error(Code::Arity, span, "`merge` takes one statistic")
+                        .with_label("expected `merge(min)`, `merge(max)` or `merge(mean)`"),
+                );
+                false
+            }
+        },
+        Const::Sym(s) | Const::Call(s, _) => {
+            let hint = suggest::did_you_mean(s, ["replace", "merge", "naive_merge"]);
+            sink.push(
+                Diagnostic::error(
+                    Code::UnknownChoice,
+                    span,
+                    format!("`{s}` is not a frontier update strategy"),
+                )
+                .with_label(format!("expected {}", spec.kind.describe()))
+                .with_hint_opt(hint),
+            );
+            false
+        }
+        _ => {
+            sink.push(wrong_type(spec, v, span, what));
+            false
+        }
+    }
+}
+
+fn reward_model_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) -> bool {
+    match v {
+        Const::Sym(s) if s == "gp" => true,
+        Const::Index(f, sizes) if f == "mlp" => {
+            let ok = !sizes.is_empty()
+                && sizes.iter().all(
+                    |s| matches!(s, Const::Num(n) if *n >= 1.0 && n.fract() == 0.0 && *n <= 1e6),
+                );
+            if !ok {
+                sink.push(
+                    Diagnostic::error(
+                        Code::OutOfRange,
+                        span,
+                        "MLP layer sizes must be positive integers",
+                    )
+                    .with_label("e.g. `mlp[200, 200]`"),
+                );
+            }
+            ok
+        }
+        Const::Sym(s) | Const::Index(s, _) | Const::Call(s, _) => {
+            let hint = suggest::did_you_mean(s, ["mlp", "gp"]);
+            sink.push(
+                Diagnostic::error(
+                    Code::UnknownChoice,
+                    span,
+                    format!("`{s}` is not a reward model"),
+                )
+                .with_label(format!("expected {}", spec.kind.describe()))
+                .with_hint_opt(hint)
+                .with_hint_opt(
+                    (s == "mlp").then(|| "give the hidden sizes: `mlp[200, 200]`".to_string()),
+                ),
+            );
+            false
+        }
+        _ => {
+            sink.push(wrong_type(spec, v, span, what));
+            false
+        }
+    }
+}
+
+fn demo_source_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) -> bool {
+    match v {
+        Const::Sym(s) if s == "expert" || s == "scripted" => true,
+        Const::Call(f, args) if f == "file" => match args.as_slice() {
+            [Const::Str(_)] => true,
+            _ => {
+                sink.push(
+                    Diagnostic::error(Code::Arity, span, "`file` takes one path string")
+                        .with_label("expected `file(\"demos.npz\")`"),
+                );
+                false
+            }
+        },
+        Const::Str(s) => {
+            sink.push(
+                wrong_type(spec, v, span, what)
+                    .with_hint(format!("a recorded file is written `file(\"{s}\")`")),
+            );
+            false
+        }
+        Const::Sym(s) | Const::Call(s, _) => {
+            let hint = suggest::did_you_mean(s, ["expert", "scripted", "file"]);
+            sink.push(
+                Diagnostic::error(
+                    Code::UnknownChoice,
+                    span,
+                    format!("`{s}` is not a demonstration source"),
+                )
+                .with_label(format!("expected {}", spec.kind.describe()))
+                .with_hint_opt(hint),
+            );
+            false
+        }
+        _ => {
+            sink.push(wrong_type(spec, v, span, what));
+            false
+        }
+    }
+}

@@ -1,0 +1,253 @@
+//! The checked task: names resolved, types known, intervals in samples, configuration
+//! typed and defaulted. Lowering to the optimised IR starts from here.
+
+use crate::envs::EnvSchema;
+use crate::types::Ty;
+
+pub type SignalId = usize;
+pub type FieldId = usize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ArithOp {
+    Add,
+    Sub,
+    Mul,
+    Div,
+}
+
+/// A numeric expression, evaluated per sample.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Term {
+    Const(f64),
+    Signal(SignalId),
+    /// An observation field of the environment (only in signal bindings).
+    Obs(FieldId),
+    Index(Box<Term>, usize),
+    Neg(Box<Term>),
+    Arith(ArithOp, Box<Term>, Box<Term>),
+    Abs(Box<Term>),
+    Min(Vec<Term>),
+    Max(Vec<Term>),
+    Norm(Box<Term>),
+    Dot(Box<Term>, Box<Term>),
+    /// The first sample at which the formula holds (ρ ≥ 0), in samples from the start
+    /// of the trace; +∞ when it never holds. A constant of the trace.
+    FirstTime(Box<Formula>),
+}
+
+/// How a predicate compares; `>`/`>=` have robustness lhs − rhs, `<`/`<=` rhs − lhs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Cmp {
+    Lt,
+    Le,
+    Gt,
+    Ge,
+}
+
+/// A temporal window in samples: `lo..=hi`, `hi = None` for unbounded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Window {
+    pub lo: u64,
+    pub hi: Option<u64>,
+}
+
+impl Window {
+    pub const UNBOUNDED: Window = Window { lo: 0, hi: None };
+}
+
+pub use stlc_grammar::{TemporalBinOp, TemporalOp};
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Formula {
+    Const(bool),
+    Pred(Cmp, Term, Term),
+    /// A boolean signal: ⊤ where it holds, ⊥ elsewhere.
+    BoolSignal(SignalId),
+    /// A boolean observation field (only in signal bindings).
+    BoolObs(FieldId),
+    Not(Box<Formula>),
+    And(Vec<Formula>),
+    Or(Vec<Formula>),
+    Implies(Box<Formula>, Box<Formula>),
+    Temporal(TemporalOp, Window, Box<Formula>),
+    TemporalBinary(TemporalBinOp, Window, Box<Formula>, Box<Formula>),
+}
+
+/// What a signal is bound to.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Binding {
+    Term(Term),
+    /// A boolean signal: a per-sample condition on the observation.
+    Condition(Formula),
+    /// Ad-hoc formulas: the value comes from the caller's data.
+    External,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Signal {
+    pub name: String,
+    pub ty: Ty,
+    pub binding: Binding,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spec {
+    pub name: String,
+    pub formula: Formula,
+    /// Normalisation scale (ρ/scale).
+    pub scale: f64,
+    /// Whether `scale` was written or inferred.
+    pub scale_inferred: bool,
+    /// The formula as written.
+    pub source: String,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Env {
+    pub schema: EnvSchema,
+    /// The options as written (checked), for the Python adapter.
+    pub options: Vec<(String, crate::config::Const)>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum DemoSource {
+    Expert,
+    Scripted,
+    /// Resolved against the task file's folder.
+    File(std::path::PathBuf),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct DemosConfig {
+    pub source: DemoSource,
+    pub count: u32,
+    pub successful: u32,
+    pub expert_steps: u64,
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum RewardModel {
+    Mlp(Vec<u32>),
+    Gp,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct RewardConfig {
+    pub model: RewardModel,
+    pub range: f64,
+    /// Observation fields read by the reward model.
+    pub inputs: Vec<String>,
+    pub samples: u32,
+    pub sigma: f64,
+    pub epochs: u32,
+    pub lr: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Algo {
+    Tqc,
+    Sac,
+    A2c,
+    Ppo,
+}
+
+impl Algo {
+    pub fn name(self) -> &'static str {
+        match self {
+            Algo::Tqc => "tqc",
+            Algo::Sac => "sac",
+            Algo::A2c => "a2c",
+            Algo::Ppo => "ppo",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Algo> {
+        match s {
+            "tqc" => Some(Algo::Tqc),
+            "sac" => Some(Algo::Sac),
+            "a2c" => Some(Algo::A2c),
+            "ppo" => Some(Algo::Ppo),
+            _ => None,
+        }
+    }
+
+    /// SAC and TQC learn from a replay buffer; only they can use HER.
+    pub fn off_policy(self) -> bool {
+        matches!(self, Algo::Tqc | Algo::Sac)
+    }
+
+    /// SAC and TQC need continuous actions.
+    pub fn supports_discrete(self) -> bool {
+        !self.off_policy()
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Statistic {
+    Min,
+    Max,
+    Mean,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrontierUpdate {
+    Replace,
+    /// Strategic merge on the given statistic of the PGAs.
+    Merge(Statistic),
+    NaiveMerge,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Normalization {
+    Tanh,
+    Linear,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnConfig {
+    pub algo: Algo,
+    pub her: bool,
+    pub timesteps: u64,
+    pub cycles: u32,
+    pub net: Vec<u32>,
+    pub lr: f64,
+    pub gamma: f64,
+    pub learning_starts: u64,
+    pub batch: u32,
+    pub tau: f64,
+    pub replay_size: u64,
+    pub n_steps: u32,
+    pub ent_coef: f64,
+    pub pga_lambda: f64,
+    pub pga_bonus: f64,
+    pub frontier: FrontierUpdate,
+    pub frontier_size: u32,
+    pub candidate_size: u32,
+    pub delta: f64,
+    pub normalize: Normalization,
+    pub tolerance: f64,
+    pub convergence: f64,
+    pub normalize_obs: bool,
+    pub normalize_reward: bool,
+    pub seed: u64,
+    pub eval_episodes: u32,
+    pub eval_seeds: Vec<u64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Task {
+    pub name: String,
+    pub env: Env,
+    pub signals: Vec<Signal>,
+    pub specs: Vec<Spec>,
+    pub demos: DemosConfig,
+    pub reward: RewardConfig,
+    pub learn: LearnConfig,
+}
+
+impl Task {
+    pub fn signal(&self, name: &str) -> Option<&Signal> {
+        self.signals.iter().find(|s| s.name == name)
+    }
+}

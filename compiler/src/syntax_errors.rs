@@ -1,0 +1,131 @@
+//! Syntax and lexical errors as diagnostics, with the hints a person needs.
+
+use stlc_grammar::{lexer, LexErrorKind, Span, SyntaxError, Tok};
+
+use crate::codes::Code;
+use crate::diagnostic::Diagnostic;
+
+pub fn syntax_diagnostic(e: &SyntaxError, src: &str) -> Diagnostic {
+    match e {
+        SyntaxError::Lex(l) => match l.kind {
+            LexErrorKind::UnexpectedChar(c) => {
+                let text = &src[l.span.range()];
+                let hint = match c {
+                    '\'' => Some("strings use double quotes: \"...\""),
+                    '#' => Some("comments start with `//`"),
+                    '&' => Some("conjunction is `&&` or `and`"),
+                    '|' => Some("disjunction is `||` or `or`"),
+                    ';' => Some("declarations need no `;`"),
+                    '~' | '¬' => Some("negation is `!` or `not`"),
+                    '≤' => Some("write `<=`"),
+                    '≥' => Some("write `>=`"),
+                    _ => None,
+                };
+                let shown = if text.chars().count() == 1 {
+                    format!("unexpected character `{c}`")
+                } else {
+                    format!("unexpected characters `{text}`")
+                };
+                Diagnostic::error(Code::UnexpectedChar, l.span, shown)
+                    .with_label("not part of the language")
+                    .with_hint_opt(hint.map(str::to_string))
+            }
+            LexErrorKind::UnterminatedString => {
+                Diagnostic::error(Code::UnterminatedString, l.span, "unterminated string")
+                    .with_label("this string has no closing `\"`")
+                    .with_hint("close it on the same line")
+            }
+        },
+        SyntaxError::Unexpected {
+            found,
+            span,
+            expected,
+        } => {
+            let mut d =
+                Diagnostic::error(Code::UnexpectedToken, *span, format!("unexpected {found}"))
+                    .with_label(expected_label(expected));
+            let text = &src[span.range()];
+            let prev = previous_token(src, span.start as usize);
+            if (text == "s" || text == "ms") && matches!(prev, Some(Tok::Number(_))) {
+                d = d.with_hint(format!(
+                    "write the unit right after the number, without a space: `5{text}`"
+                ));
+            } else if lexer::lex(text)
+                .0
+                .first()
+                .is_some_and(|(_, t, _)| t.is_keyword())
+                && expected.iter().any(|e| e == "a name")
+            {
+                d = d.with_hint(format!("`{text}` is a reserved word; pick another name"));
+            } else if text == "=" && matches!(prev, Some(Tok::Lt | Tok::Gt | Tok::Assign)) {
+                d = d.with_hint("comparisons are `<`, `<=`, `>`, `>=`");
+            } else if text == "=" && expected.iter().any(|e| e == "`<=`") {
+                d = d.with_hint("`=` binds a name; to compare use `<=`, `>=`, `<` or `>`");
+            } else if matches!(prev, Some(Tok::Lt | Tok::Le | Tok::Gt | Tok::Ge))
+                && matches!(text, "<" | "<=" | ">" | ">=")
+            {
+                d = d.with_hint("comparisons do not chain: write `a < x && x < b`");
+            } else if expected.iter().any(|e| e == "`]`")
+                && expected.iter().any(|e| e == "`)`")
+                && text == ","
+            {
+                d = d.with_hint("an interval has two bounds: `[a, b]`");
+            }
+            d
+        }
+        SyntaxError::UnexpectedEof { span, expected } => {
+            let mut d = Diagnostic::error(Code::UnexpectedEof, *span, "unexpected end of file")
+                .with_label(expected_label(expected));
+            if let Some((open, close)) = unclosed(src) {
+                d = d
+                    .with_secondary(
+                        open,
+                        format!("this `{}` is never closed", &src[open.range()]),
+                    )
+                    .with_hint(format!("add the missing `{close}`"));
+            }
+            d
+        }
+    }
+}
+
+fn expected_label(expected: &[String]) -> String {
+    match expected {
+        [] => "not expected here".to_string(),
+        [one] => format!("expected {one}"),
+        many if many.len() <= 6 => {
+            let (last, rest) = many.split_last().unwrap_or((&many[0], &[]));
+            format!("expected {} or {last}", rest.join(", "))
+        }
+        many => {
+            if many.iter().any(|e| e == "`spec`") {
+                "expected a declaration (`env`, `signal`, `spec`, `demos`, `reward`, `learn`) or `}`".to_string()
+            } else if many.iter().any(|e| e == "`always`") {
+                "expected a formula or a term".to_string()
+            } else {
+                format!("expected one of {}", many.join(", "))
+            }
+        }
+    }
+}
+
+fn previous_token(src: &str, offset: usize) -> Option<Tok<'_>> {
+    lexer::lex(&src[..offset]).0.last().map(|(_, t, _)| *t)
+}
+
+/// The innermost bracket still open at the end of the file.
+fn unclosed(src: &str) -> Option<(Span, char)> {
+    let mut stack: Vec<(Span, char)> = Vec::new();
+    for (l, t, r) in lexer::lex(src).0 {
+        match t {
+            Tok::LBrace => stack.push((Span::new(l, r), '}')),
+            Tok::LParen => stack.push((Span::new(l, r), ')')),
+            Tok::LBracket => stack.push((Span::new(l, r), ']')),
+            Tok::RBrace | Tok::RParen | Tok::RBracket => {
+                stack.pop();
+            }
+            _ => {}
+        }
+    }
+    stack.pop()
+}

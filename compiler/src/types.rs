@@ -1,0 +1,60 @@
+//! The types of the task language.
+
+use std::fmt;
+
+/// The type of an expression or a signal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Ty {
+    /// A real number per sample.
+    Scalar,
+    /// A vector of reals per sample (`vec3`).
+    Vec(usize),
+    /// A boolean per sample; as a formula, ⊤ where true and ⊥ where false.
+    Bool,
+    /// A time quantity, counted in samples (`first_time(φ)`, `2.5s`).
+    Time,
+    /// Something with robustness: a comparison or a formula built from them.
+    Formula,
+    /// Only as option values.
+    Str,
+    /// The expression had an error that was already reported; silences follow-ups.
+    Error,
+}
+
+impl Ty {
+    /// Parses a written type name.
+    pub fn parse(name: &str) -> Option<Ty> {
+        match name {
+            "scalar" => Some(Ty::Scalar),
+            "bool" => Some(Ty::Bool),
+            "time" => Some(Ty::Time),
+            _ => {
+                let n: usize = name.strip_prefix("vec")?.parse().ok()?;
+                (1..=64).contains(&n).then_some(Ty::Vec(n))
+            }
+        }
+    }
+
+    pub fn is_error(self) -> bool {
+        self == Ty::Error
+    }
+
+    /// Numeric per sample (can stand in arithmetic).
+    pub fn is_numeric(self) -> bool {
+        matches!(self, Ty::Scalar | Ty::Vec(_) | Ty::Time)
+    }
+}
+
+impl fmt::Display for Ty {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Ty::Scalar => f.write_str("scalar"),
+            Ty::Vec(n) => write!(f, "vec{n}"),
+            Ty::Bool => f.write_str("bool"),
+            Ty::Time => f.write_str("time"),
+            Ty::Formula => f.write_str("formula"),
+            Ty::Str => f.write_str("string"),
+            Ty::Error => f.write_str("{error}"),
+        }
+    }
+}
