@@ -64,6 +64,12 @@ pub fn syntax_diagnostic(e: &SyntaxError, src: &str) -> Diagnostic {
             } else if matches!(prev, Some(Tok::Lt | Tok::Le | Tok::Gt | Tok::Ge))
                 && matches!(text, "<" | "<=" | ">" | ">=")
             {
+                d = d.with_hint(
+                    "two comparison operators in a row; use one of `<`, `<=`, `>`, `>=`",
+                );
+            } else if matches!(text, "<" | "<=" | ">" | ">=")
+                && expected.iter().any(|e| e == "`&&`")
+            {
                 d = d.with_hint("comparisons do not chain: write `a < x && x < b`");
             } else if expected.iter().any(|e| e == "`]`")
                 && expected.iter().any(|e| e == "`)`")
@@ -102,6 +108,8 @@ fn expected_label(expected: &[String]) -> String {
                 "expected a declaration (`env`, `signal`, `spec`, `demos`, `reward`, `learn`) or `}`".to_string()
             } else if many.iter().any(|e| e == "`always`") {
                 "expected a formula or a term".to_string()
+            } else if many.iter().any(|e| e == "a number") && many.iter().any(|e| e == "a name") {
+                "expected a term (a number, a name, `-`, `(`...)".to_string()
             } else {
                 format!("expected one of {}", many.join(", "))
             }

@@ -151,13 +151,16 @@ impl<'a> TaskChecker<'a> {
             });
         }
 
+        // A declaration that did not parse or check may be the one that uses a signal or
+        // fills a section: then "unused" and "missing" would be false alarms.
+        let mut incomplete = t.items.iter().any(|i| matches!(i, Item::Error(_)));
+
         // Specs.
         let mut specs: Vec<hir::Spec> = Vec::new();
         let mut spec_formulas: Vec<(String, Formula)> = Vec::new();
         for s in &decls.specs {
             let attrs =
                 config::check_entries(&s.attrs, config::SPEC_ATTRS, "spec attributes", self.sink);
-            let used_before = used.clone();
             let mut scope = Scope {
                 env: env.as_ref().map(|e| &e.schema),
                 signals: &entries,
@@ -168,6 +171,7 @@ impl<'a> TaskChecker<'a> {
                 sink: self.sink,
             };
             let Some(formula) = scope.formula(&s.body) else {
+                incomplete = true;
                 continue;
             };
             if !mentions_signal(&formula) {
@@ -181,7 +185,6 @@ impl<'a> TaskChecker<'a> {
                     .with_hint("compare a signal, e.g. `eventually (d < 0.05)`"),
                 );
             }
-            let _ = used_before;
             let (scale, inferred) = match attrs.get("scale").and_then(|s| s.value.as_f64()) {
                 Some(v) => (v, false),
                 None => (infer_scale(&formula), true),
@@ -227,6 +230,11 @@ impl<'a> TaskChecker<'a> {
                 missing.push((kind, example));
             }
         }
+        let missing = if t.items.iter().any(|i| matches!(i, Item::Error(_))) {
+            vec![]
+        } else {
+            missing
+        };
         for (kind, example) in &missing {
             let what = if *kind == "spec" {
                 "at least one `spec`".to_string()
@@ -258,7 +266,7 @@ impl<'a> TaskChecker<'a> {
 
         // Unused signals.
         for (i, s) in decls.signals.iter().enumerate() {
-            if !used[i] && declared_tys[i].is_some() {
+            if !used[i] && declared_tys[i].is_some() && !incomplete {
                 self.sink.push(
                     Diagnostic::error(
                         Code::UnusedSignal,

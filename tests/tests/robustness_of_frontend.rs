@@ -1,0 +1,179 @@
+//! The front end never panics and never overflows the stack, whatever it is fed.
+
+use proptest::prelude::*;
+use stlc_compiler::{check_source, compile_formula, types::Ty, Code};
+
+const TOKENS: &[&str] = &[
+    "task",
+    "env",
+    "signal",
+    "spec",
+    "demos",
+    "reward",
+    "learn",
+    "{",
+    "}",
+    "(",
+    ")",
+    "[",
+    "]",
+    ",",
+    ":",
+    "=",
+    ".",
+    "+",
+    "-",
+    "*",
+    "/",
+    "<",
+    "<=",
+    ">",
+    ">=",
+    "==",
+    "!=",
+    "&&",
+    "||",
+    "!",
+    "->",
+    "always",
+    "eventually",
+    "until",
+    "since",
+    "next",
+    "prev",
+    "once",
+    "historically",
+    "inf",
+    "true",
+    "false",
+    "x",
+    "obs",
+    "norm",
+    "first_time",
+    "0",
+    "1.5",
+    "2s",
+    "300ms",
+    "\"Door\"",
+    "robosuite",
+    "panda_gym",
+    "scalar",
+    "vec3",
+    "mlp",
+    "@",
+    "\"",
+    "G",
+    "F",
+    "U",
+    "\n",
+    "// c\n",
+];
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2000, .. ProptestConfig::default() })]
+
+    #[test]
+    fn random_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
+        let text = String::from_utf8_lossy(&bytes);
+        let _ = check_source(&text, None);
+        let _ = compile_formula(&text, &[("x".into(), Ty::Scalar)], Some(0.05));
+    }
+
+    #[test]
+    fn token_soup_never_panics(toks in proptest::collection::vec(proptest::sample::select(TOKENS), 0..120)) {
+        let text = toks.join(" ");
+        let out = check_source(&text, None);
+        // Any diagnostic's span lies inside the text.
+        for d in &out.diagnostics {
+            prop_assert!(d.span.end as usize <= text.len());
+        }
+        let _ = compile_formula(&text, &[("x".into(), Ty::Scalar), ("v".into(), Ty::Vec(3))], None);
+    }
+
+    #[test]
+    fn soup_inside_a_task_never_panics(toks in proptest::collection::vec(proptest::sample::select(TOKENS), 0..80)) {
+        let text = format!(
+            "task t {{ env robosuite \"Door\" signal x: scalar = obs.hinge_qpos spec s = {} }}",
+            toks.join(" ")
+        );
+        let _ = check_source(&text, None);
+    }
+}
+
+fn in_small_stack(f: impl FnOnce() + Send + 'static) {
+    // 256 KiB: far less than a default thread, so unbounded recursion would show up.
+    std::thread::Builder::new()
+        .stack_size(256 * 1024)
+        .spawn(f)
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
+#[test]
+fn twenty_thousand_nested_parentheses_get_a_diagnostic() {
+    in_small_stack(|| {
+        let n = 20_000;
+        let src = format!(
+            "task t {{ env panda_gym \"PandaReach-v3\" signal d: scalar = norm(obs.achieved_goal) spec s = {}d < 1{} }}",
+            "(".repeat(n),
+            ")".repeat(n)
+        );
+        let out = check_source(&src, None);
+        assert!(
+            out.diagnostics.iter().any(|d| d.code == Code::TooDeep),
+            "{:?}",
+            out.diagnostics
+        );
+        // Unbalanced too.
+        let out = check_source(&format!("task t {{ spec s = {} }}", "(".repeat(n)), None);
+        assert!(out.has_errors());
+        let formula = format!("{}x > 0{}", "(".repeat(n), ")".repeat(n));
+        let err = compile_formula(&formula, &[("x".into(), Ty::Scalar)], None).unwrap_err();
+        assert!(err.iter().any(|d| d.code == Code::TooDeep));
+    });
+}
+
+#[test]
+fn deep_prefix_operators_and_long_chains() {
+    in_small_stack(|| {
+        let nots = format!("{}x > 0", "! ".repeat(20_000));
+        let err = compile_formula(&nots, &[("x".into(), Ty::Scalar)], None).unwrap_err();
+        assert!(err.iter().any(|d| d.code == Code::TooDeep));
+        let negs = format!("{}x > 0", "- ".repeat(20_000));
+        assert!(compile_formula(&negs, &[("x".into(), Ty::Scalar)], None).is_err());
+        let temporal = format!("{}x > 0", "always ".repeat(20_000));
+        assert!(compile_formula(&temporal, &[("x".into(), Ty::Scalar)], None).is_err());
+        // A long flat conjunction is fine: it is wide, not deep.
+        let wide = (0..20_000)
+            .map(|i| format!("x > {i}"))
+            .collect::<Vec<_>>()
+            .join(" && ");
+        assert!(compile_formula(&wide, &[("x".into(), Ty::Scalar)], None).is_ok());
+        let sums = format!("{} > 0", vec!["x"; 20_000].join(" + "));
+        assert!(compile_formula(&sums, &[("x".into(), Ty::Scalar)], None).is_err());
+    });
+}
+
+#[test]
+fn ad_hoc_formulas() {
+    let sig = |n: &str| (n.to_string(), Ty::Scalar);
+    assert!(compile_formula("always[0,10](x > 0.1)", &[sig("x")], None).is_ok());
+    assert!(compile_formula(
+        "(x > 0) until[0,100] (y > 0.5)",
+        &[sig("x"), sig("y")],
+        None
+    )
+    .is_ok());
+    assert!(compile_formula(
+        "eventually[0,50](always[0,20](x < y))",
+        &[sig("x"), sig("y")],
+        None
+    )
+    .is_ok());
+    assert!(compile_formula("always[0, 1s](x > 0)", &[sig("x")], Some(0.1)).is_ok());
+    let e = compile_formula("always(z > 0)", &[sig("x")], None).unwrap_err();
+    assert_eq!(e[0].code, Code::UnknownName);
+    let e = compile_formula("", &[sig("x")], None).unwrap_err();
+    assert!(!e.is_empty());
+}
