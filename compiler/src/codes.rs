@@ -78,7 +78,7 @@ codes! {
     UnknownEnvId = "E0021", Error, "unknown environment id",
         "The string after the kind names the environment, e.g. `env robosuite \"Door\"` or `env panda_gym \"PandaReach-v3\"`. `stlc explain envs` lists them.";
     BadEnvOption = "E0022", Error, "invalid environment option",
-        "An option in the `env` block is unknown for this environment, has the wrong type, or has a value the built-in schema does not support.";
+        "An option of the `env` declaration conflicts with the environment: `use_latch` on an env other than `Door`, or a `map` that contradicts the id. (Unknown options are E0026, wrong types E0060, unsupported values E0065.)";
     UnknownField = "E0023", Error, "unknown observation field",
         "`obs.NAME` must name an observation of the declared environment. The list of fields is in docs/language.md and in `stlc show`.";
     UnknownName = "E0024", Error, "unknown name",
@@ -147,7 +147,7 @@ codes! {
         "A file named in the task does not exist. Paths are relative to the task file.";
     // ---- warnings
     UnusedSignal = "W0001", Warning, "unused signal",
-        "A signal is declared but no spec, signal or reward input uses it.";
+        "A signal is declared but no spec or other signal binding uses it.";
     ConstantFormula = "W0002", Warning, "formula does not depend on the trace",
         "The spec uses no signal, so its robustness is the same for every trajectory and it cannot rank demonstrations.";
     NonDeterministic = "W0003", Warning, "stochastic environment",

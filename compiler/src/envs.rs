@@ -135,7 +135,7 @@ static FAMILIES: [EnvFamily; 3] = [
         options: &[
             KeySpec::new("map", ValueKind::Str(&["4x4", "8x8"]), "The built-in lake map.", "\"4x4\" (\"8x8\" for FrozenLake8x8-v1)"),
             KeySpec::new("is_slippery", ValueKind::Bool, "Stochastic moves; the paper uses the deterministic lake.", "false"),
-            KeySpec::new("max_episode_steps", ValueKind::Int { min: 1 }, "Steps before truncation.", "100 (200 for 8x8)"),
+            KeySpec::new("max_episode_steps", ValueKind::Int { min: 1 }, "Steps before truncation.", "100 (200 for FrozenLake8x8-v1)"),
         ],
         build: frozen_lake,
     },

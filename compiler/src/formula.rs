@@ -42,12 +42,21 @@ pub fn compile_formula(
         })
         .collect();
     let mut used = vec![false; entries.len()];
+    let signal_ids = entries
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (e.name.clone(), i))
+        .collect();
+    let spec_ids = std::collections::HashMap::new();
     let formula = match &parsed.tree {
         Some(tree) if parsed.errors.is_empty() => {
             let mut scope = Scope {
                 env: None,
                 signals: &entries,
+                signal_ids: &signal_ids,
+                spec_ids: &spec_ids,
                 specs: &[],
+                later_specs: &[],
                 mode: Mode::Spec,
                 sample_period,
                 used: &mut used,

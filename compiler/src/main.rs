@@ -1,7 +1,7 @@
 //! The `stlc` command line.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -159,7 +159,7 @@ fn plural(n: usize) -> &'static str {
     }
 }
 
-fn show_task(path: &PathBuf, format: Format) -> u8 {
+fn show_task(path: &Path, format: Format) -> u8 {
     let (file, out) = match check_path(path) {
         Ok(r) => r,
         Err(e) => {

@@ -304,6 +304,7 @@ pub fn json(task: &Task) -> serde_json::Value {
             "source": spec.source,
             "formula": formula(&spec.formula, &n),
             "scale": spec.scale,
+            "scale_inferred": spec.scale_inferred,
         })).collect::<Vec<_>>(),
         "demos": {
             "source": source(&task.demos.source),

@@ -34,10 +34,10 @@ pub struct Task {
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Item {
-    Env(EnvDecl),
-    Signal(SignalDecl),
-    Spec(SpecDecl),
-    Block(Block),
+    Env(Box<EnvDecl>),
+    Signal(Box<SignalDecl>),
+    Spec(Box<SpecDecl>),
+    Block(Box<Block>),
     /// A declaration that did not parse; its tokens were skipped.
     Error(Span),
 }
@@ -320,8 +320,10 @@ pub enum ExprKind {
     Unary(UnaryOp, Box<Expr>),
     Binary(BinaryOp, Box<Expr>, Box<Expr>),
     Logic(LogicOp, Vec<Expr>),
-    Temporal(TemporalOp, Option<Interval>, Box<Expr>),
-    TemporalBinary(TemporalBinOp, Option<Interval>, Box<Expr>, Box<Expr>),
+    /// Intervals are boxed: most formulas have none, and a small node keeps the
+    /// parser's stack and the tree compact.
+    Temporal(TemporalOp, Option<Box<Interval>>, Box<Expr>),
+    TemporalBinary(TemporalBinOp, Option<Box<Interval>>, Box<Expr>, Box<Expr>),
     /// Did not parse; already reported.
     Error,
     /// Nested deeper than [`MAX_NESTING`]; reported by the checker.

@@ -78,7 +78,10 @@ impl<T> Parsed<T> {
 }
 
 type Recovered<'src> = Vec<ErrorRecovery<usize, Tok<'src>, LexError>>;
-type Tokens<'src> = std::vec::IntoIter<Result<lexer::Spanned<'src>, LexError>>;
+type Tokens<'src> = std::iter::Map<
+    std::vec::IntoIter<lexer::Spanned<'src>>,
+    fn(lexer::Spanned<'src>) -> Result<lexer::Spanned<'src>, LexError>,
+>;
 
 fn run<'src, T>(
     src: &'src str,
@@ -90,16 +93,16 @@ fn run<'src, T>(
     let (tokens, lex_errors) = lexer::lex(src);
     let mut errors: Vec<SyntaxError> = lex_errors.into_iter().map(SyntaxError::Lex).collect();
     let mut recovered = Vec::new();
-    let stream: Vec<_> = tokens.into_iter().map(Ok).collect();
-    let result = parse(stream.into_iter(), &mut recovered);
+    let stream: Tokens<'src> = tokens.into_iter().map(Ok);
+    let result = parse(stream, &mut recovered);
     let eof = Span::new(src.len(), src.len());
     for r in recovered {
-        errors.extend(convert(r.error, eof));
+        errors.extend(convert(r.error, eof, src));
     }
     let tree = match result {
         Ok(t) => Some(t),
         Err(e) => {
-            errors.extend(convert(e, eof));
+            errors.extend(convert(e, eof, src));
             None
         }
     };
@@ -110,7 +113,17 @@ fn run<'src, T>(
     Parsed { tree, errors }
 }
 
-fn convert(e: ParseError<usize, Tok<'_>, LexError>, eof: Span) -> Option<SyntaxError> {
+/// How a token was written (`G`, not its canonical `always`).
+fn describe(tok: &Tok<'_>, src: &str, l: usize, r: usize) -> String {
+    match tok {
+        Tok::Ident(_) | Tok::Number(_) | Tok::Duration(_) | Tok::Str(_) | Tok::Error => {
+            tok.describe()
+        }
+        _ => format!("`{}`", src.get(l..r).unwrap_or(tok.text())),
+    }
+}
+
+fn convert(e: ParseError<usize, Tok<'_>, LexError>, eof: Span, src: &str) -> Option<SyntaxError> {
     match e {
         // Already reported by the lexer; a second error at the same place is noise.
         ParseError::UnrecognizedToken {
@@ -122,12 +135,12 @@ fn convert(e: ParseError<usize, Tok<'_>, LexError>, eof: Span) -> Option<SyntaxE
             token: (l, tok, r),
             expected,
         } => Some(SyntaxError::Unexpected {
-            found: tok.describe(),
+            found: describe(&tok, src, l, r),
             span: Span::new(l, r),
             expected: tidy_expected(expected),
         }),
         ParseError::ExtraToken { token: (l, tok, r) } => Some(SyntaxError::Unexpected {
-            found: tok.describe(),
+            found: describe(&tok, src, l, r),
             span: Span::new(l, r),
             expected: vec![],
         }),

@@ -74,3 +74,17 @@ task t {
     assert_eq!(b.entries.len(), 1);
     assert_eq!(b.entries[0].key.name, "lr");
 }
+
+#[test]
+fn node_sizes() {
+    eprintln!(
+        "Expr {} ExprKind {} Item {} Interval {} Ident {} Entry {} Value {}",
+        std::mem::size_of::<Expr>(),
+        std::mem::size_of::<ExprKind>(),
+        std::mem::size_of::<Item>(),
+        std::mem::size_of::<Interval>(),
+        std::mem::size_of::<Ident>(),
+        std::mem::size_of::<Entry>(),
+        std::mem::size_of::<Value>()
+    );
+}

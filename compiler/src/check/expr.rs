@@ -5,6 +5,8 @@
 //! syntax error. Every error yields [`Checked::Error`], which silences follow-up errors
 //! about the same expression.
 
+use std::collections::HashMap;
+
 use stlc_grammar::{
     BinaryOp, Bound, BoundValue, Expr, ExprKind, Interval, LogicOp, Span, TemporalOp, UnaryOp,
 };
@@ -44,8 +46,14 @@ pub enum Mode {
 pub struct Scope<'a> {
     pub env: Option<&'a EnvSchema>,
     pub signals: &'a [SignalEntry],
+    /// Signal name → index into `signals` (names are looked up for every use).
+    pub signal_ids: &'a HashMap<String, usize>,
+    /// Spec name → index into `specs`.
+    pub spec_ids: &'a HashMap<String, usize>,
+    /// The spec being checked and those after it (not yet usable by name).
+    pub later_specs: &'a [String],
     /// Earlier specs, usable by name inside later ones.
-    pub specs: &'a [(String, Formula)],
+    pub specs: &'a [crate::hir::Spec],
     pub mode: Mode,
     /// Seconds per sample, for durations.
     pub sample_period: Option<f64>,
@@ -93,7 +101,7 @@ impl Scope<'_> {
             Checked::Term(t, ty) => Some((t, ty)),
             Checked::Formula(_) => {
                 let bool_signal = matches!(&e.kind, ExprKind::Name(n)
-                    if self.signals.iter().any(|s| s.name == n.name && s.ty == Ty::Bool));
+                    if self.signal_ids.get(&n.name).is_some_and(|&i| self.signals[i].ty == Ty::Bool));
                 let d = if bool_signal {
                     Diagnostic::error(Code::BoolArith, e.span, format!("boolean used in {what}"))
                         .with_label("this is a bool")
@@ -170,7 +178,7 @@ impl Scope<'_> {
             }
             ExprKind::Temporal(op, interval, body) => {
                 self.no_temporal_in_binding(e.span, op.keyword());
-                let window = self.window(*op, interval.as_ref());
+                let window = self.window(*op, interval.as_deref());
                 let body = self.formula(body);
                 match (window, body) {
                     (Some(w), Some(b)) => Checked::Formula(Formula::Temporal(*op, w, Box::new(b))),
@@ -237,7 +245,7 @@ impl Scope<'_> {
     }
 
     fn name(&mut self, name: &str, span: Span) -> Checked {
-        if let Some(i) = self.signals.iter().position(|s| s.name == name) {
+        if let Some(&i) = self.signal_ids.get(name) {
             if let Mode::Binding { index } = self.mode {
                 if i >= index {
                     let decl = self.signals[i].span;
@@ -256,6 +264,10 @@ impl Scope<'_> {
             }
             self.used[i] = true;
             let ty = self.signals[i].ty;
+            if ty.is_error() {
+                // Its declaration was already reported.
+                return Checked::Error;
+            }
             return if ty == Ty::Bool {
                 Checked::Formula(Formula::BoolSignal(i))
             } else {
@@ -263,9 +275,21 @@ impl Scope<'_> {
             };
         }
         if self.mode == Mode::Spec {
-            if let Some((_, f)) = self.specs.iter().find(|(n, _)| n == name) {
-                return Checked::Formula(f.clone());
+            if let Some(&i) = self.spec_ids.get(name) {
+                return Checked::Formula(self.specs[i].formula.clone());
             }
+        }
+        if let Some(pos) = self.later_specs.iter().position(|n| n == name) {
+            let msg = if pos == 0 {
+                format!("spec `{name}` refers to itself")
+            } else {
+                format!("spec `{name}` is used before its declaration")
+            };
+            return self.err(
+                Diagnostic::error(Code::UseBeforeDecl, span, msg)
+                    .with_label("not declared yet")
+                    .with_hint("a spec may only use specs declared above it"),
+            );
         }
         if name == "obs" {
             return self.err(
@@ -277,7 +301,7 @@ impl Scope<'_> {
             .with_label("not declared");
         let mut candidates: Vec<&str> = self.signals.iter().map(|s| s.name.as_str()).collect();
         if self.mode == Mode::Spec {
-            candidates.extend(self.specs.iter().map(|(n, _)| n.as_str()));
+            candidates.extend(self.specs.iter().map(|s| s.name.as_str()));
         }
         if let Some(h) = suggest::did_you_mean(name, candidates) {
             d = d.with_hint(h);
@@ -586,7 +610,7 @@ impl Scope<'_> {
                     Diagnostic::error(
                         Code::UnitMismatch,
                         e.span,
-                        format!("a scalar signal and a time in {what}"),
+                        format!("a scalar and a time in {what}"),
                     )
                     .with_label("this is not a time")
                     .with_secondary(te.span, "this is a time"),
@@ -818,8 +842,8 @@ impl Scope<'_> {
 
     /// Checks an interval and converts it to samples.
     pub fn interval(&mut self, i: &Interval) -> Option<Window> {
-        let lo = self.bound(&i.lo, false)?;
-        let hi = self.bound(&i.hi, true)?;
+        let lo = self.bound(&i.lo)?;
+        let hi = self.bound(&i.hi)?;
         let lo = match lo {
             Some(lo) => lo,
             None => {
@@ -871,7 +895,7 @@ impl Scope<'_> {
     }
 
     /// `Some(None)` is `inf`; `None` is an error (reported).
-    fn bound(&mut self, b: &Bound, upper: bool) -> Option<Option<u64>> {
+    fn bound(&mut self, b: &Bound) -> Option<Option<u64>> {
         if b.negative {
             self.sink.push(
                 Diagnostic::error(Code::NegativeBound, b.span, "interval bounds cannot be negative")
@@ -881,7 +905,8 @@ impl Scope<'_> {
             return None;
         }
         let samples = match b.value {
-            BoundValue::Inf => return if upper { Some(None) } else { Some(None) },
+            // `inf` is legal only as the upper bound; the caller reports a lower `inf`.
+            BoundValue::Inf => return Some(None),
             BoundValue::Samples(n) => {
                 if !n.is_finite() {
                     self.sink.push(Diagnostic::error(
@@ -960,11 +985,18 @@ fn fmt_secs(x: f64) -> String {
     }
 }
 
-/// A plain number (possibly negated): mixes with times as a count of samples.
+/// An expression of plain numbers (`50`, `-1`, `2 * 25`): mixes with times as a count
+/// of samples.
 fn is_constant(e: &Expr) -> bool {
     match &e.kind {
         ExprKind::Number(_) | ExprKind::Inf => true,
         ExprKind::Unary(UnaryOp::Neg, inner) => is_constant(inner),
+        ExprKind::Binary(BinaryOp::Add | BinaryOp::Sub | BinaryOp::Mul | BinaryOp::Div, a, b) => {
+            is_constant(a) && is_constant(b)
+        }
+        ExprKind::Call(f, args) if matches!(f.name.as_str(), "abs" | "min" | "max") => {
+            args.iter().all(is_constant)
+        }
         _ => false,
     }
 }

@@ -3,7 +3,7 @@
 mod blocks;
 pub mod expr;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 use stlc_grammar::{self as g, Item, Span};
@@ -125,12 +125,21 @@ impl<'a> TaskChecker<'a> {
             });
         }
         let mut used = vec![false; entries.len()];
+        let signal_ids: HashMap<String, usize> = entries
+            .iter()
+            .enumerate()
+            .map(|(i, e)| (e.name.clone(), i))
+            .collect();
+        let mut spec_ids: HashMap<String, usize> = HashMap::new();
         let mut signals = Vec::new();
         for (i, s) in decls.signals.iter().enumerate() {
             let mut scope = Scope {
                 env: env.as_ref().map(|e| &e.schema),
                 signals: &entries,
+                signal_ids: &signal_ids,
+                spec_ids: &spec_ids,
                 specs: &[],
+                later_specs: &[],
                 mode: Mode::Binding { index: i },
                 sample_period: env.as_ref().and_then(|e| e.schema.sample_period),
                 used: &mut used,
@@ -157,14 +166,17 @@ impl<'a> TaskChecker<'a> {
 
         // Specs.
         let mut specs: Vec<hir::Spec> = Vec::new();
-        let mut spec_formulas: Vec<(String, Formula)> = Vec::new();
-        for s in &decls.specs {
+        let spec_names: Vec<String> = decls.specs.iter().map(|s| s.name.name.clone()).collect();
+        for (k, s) in decls.specs.iter().enumerate() {
             let attrs =
                 config::check_entries(&s.attrs, config::SPEC_ATTRS, "spec attributes", self.sink);
             let mut scope = Scope {
                 env: env.as_ref().map(|e| &e.schema),
                 signals: &entries,
-                specs: &spec_formulas,
+                signal_ids: &signal_ids,
+                spec_ids: &spec_ids,
+                specs: &specs,
+                later_specs: &spec_names[k..],
                 mode: Mode::Spec,
                 sample_period: env.as_ref().and_then(|e| e.schema.sample_period),
                 used: &mut used,
@@ -189,7 +201,7 @@ impl<'a> TaskChecker<'a> {
                 Some(v) => (v, false),
                 None => (infer_scale(&formula), true),
             };
-            spec_formulas.push((s.name.name.clone(), formula.clone()));
+            spec_ids.insert(s.name.name.clone(), specs.len());
             specs.push(hir::Spec {
                 name: s.name.name.clone(),
                 formula,
@@ -504,11 +516,14 @@ impl<'a> TaskChecker<'a> {
             Checked::Term(t, ty) => (ty, Binding::Term(t)),
             Checked::Formula(f) => (Ty::Bool, Binding::Condition(f)),
         };
-        if found == declared || (found == Ty::Time && declared == Ty::Scalar) {
+        if found == declared {
             return Some(binding);
         }
         let hint = match (declared, found) {
             (Ty::Scalar, Ty::Vec(_)) => Some("reduce it: `norm(...)` or `...[i]`".to_string()),
+            (_, Ty::Time) => {
+                Some("a signal is a value per sample; durations belong in specs".to_string())
+            }
             (_, _) => Some(format!("declare it as `{found}`")),
         };
         self.sink.push(
