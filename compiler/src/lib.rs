@@ -9,6 +9,7 @@ pub mod diagnostic;
 pub mod envs;
 pub mod formula;
 pub mod hir;
+pub mod ir;
 pub mod render;
 pub mod show;
 pub mod source;

@@ -1,3 +1,18 @@
-//! Robustness evaluation of lowered stlc specifications: offline robustness signals,
-//! prefix robustness, online monitoring, PeGLearn graphs and PGA. Lands with the runtime
-//! issue; the compiler's checked tree (`stlc_compiler::hir`) is its input.
+//! Robustness evaluation of lowered stlc specifications.
+//!
+//! - [`eval`]: offline, the whole robustness signal ρ(φ, τ, t) for every t, O(N) per
+//!   node whatever the window widths.
+//! - [`incremental`]: prefix robustness p_t = ρ(φ, τ[0..=t], 0) for every t, and the
+//!   online monitor, both by recomputing only what a new sample can change.
+//! - [`normalize`]: robustness into [−Δ, Δ].
+//!
+//! The input is a [`program::Program`], which the compiler produces.
+
+pub mod eval;
+pub mod kernels;
+pub mod program;
+pub mod trace;
+
+pub use eval::{evaluate, Evaluator};
+pub use program::{Input, InputKind, NodeId, Op, Program, Root, Window};
+pub use trace::{Trace, TraceError};

@@ -1,0 +1,324 @@
+//! Correctness of lowering, optimisation and the runtime: on random formulas (depth ≤ 5,
+//! every operator, bounded and unbounded, future and past) over random signals of
+//! length 1 to 12, the optimised program, the unoptimised program and a deliberately
+//! naive evaluator — a direct transcription of the semantics table in
+//! docs/language.md §7 — agree exactly at every sample.
+
+use proptest::prelude::*;
+use stlc_compiler::hir::{ArithOp, Cmp, Formula, TemporalBinOp, TemporalOp, Term, Window};
+use stlc_compiler::ir::{lower_formula, lower_task};
+use stlc_compiler::{compile_formula, types::Ty};
+use stlc_runtime::{evaluate, Trace};
+
+/// Signals by id: x, y (scalars), v (vec2), b (bool as 0/1).
+#[derive(Debug)]
+struct Sig {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    v0: Vec<f64>,
+    v1: Vec<f64>,
+    b: Vec<f64>,
+}
+
+fn signals() -> Vec<(String, Ty)> {
+    vec![
+        ("x".into(), Ty::Scalar),
+        ("y".into(), Ty::Scalar),
+        ("v".into(), Ty::Vec(2)),
+        ("b".into(), Ty::Bool),
+    ]
+}
+
+// ---------------------------------------------------------------- the naive evaluator
+
+fn term(t: &Term, s: &Sig, k: usize, n: usize) -> Vec<f64> {
+    match t {
+        Term::Const(c) => vec![*c],
+        Term::Signal(0) => vec![s.x[k]],
+        Term::Signal(1) => vec![s.y[k]],
+        Term::Signal(2) => vec![s.v0[k], s.v1[k]],
+        Term::Signal(_) | Term::Obs(_) => unreachable!(),
+        Term::Index(a, i) => vec![term(a, s, k, n)[*i]],
+        Term::Neg(a) => term(a, s, k, n).into_iter().map(|v| -v).collect(),
+        Term::Arith(op, a, b) => {
+            let (x, y) = (term(a, s, k, n), term(b, s, k, n));
+            let f = |u: f64, v: f64| match op {
+                ArithOp::Add => u + v,
+                ArithOp::Sub => u - v,
+                ArithOp::Mul => u * v,
+                ArithOp::Div => u / v,
+            };
+            if x.len() == y.len() {
+                x.iter().zip(&y).map(|(u, v)| f(*u, *v)).collect()
+            } else if x.len() == 1 {
+                y.iter().map(|v| f(x[0], *v)).collect()
+            } else {
+                x.iter().map(|u| f(*u, y[0])).collect()
+            }
+        }
+        Term::Abs(a) => vec![term(a, s, k, n)[0].abs()],
+        Term::Min(v) => vec![v
+            .iter()
+            .map(|t| term(t, s, k, n)[0])
+            .fold(f64::INFINITY, f64::min)],
+        Term::Max(v) => vec![v
+            .iter()
+            .map(|t| term(t, s, k, n)[0])
+            .fold(f64::NEG_INFINITY, f64::max)],
+        Term::Norm(a) => vec![term(a, s, k, n).iter().map(|c| c * c).sum::<f64>().sqrt()],
+        Term::Dot(a, b) => vec![term(a, s, k, n)
+            .iter()
+            .zip(term(b, s, k, n))
+            .map(|(u, v)| u * v)
+            .sum()],
+        Term::FirstTime(f) => vec![(0..n)
+            .find(|&j| rho(f, s, j, n) >= 0.0)
+            .map_or(f64::INFINITY, |j| j as f64)],
+    }
+}
+
+/// The samples of t + [lo, hi] (future) or t − [lo, hi] (past) inside the trace.
+fn window(t: usize, w: &Window, n: usize, past: bool) -> Vec<usize> {
+    let (t, n) = (t as i64, n as i64);
+    let hi = w.hi.map_or(n + 1, |h| h as i64);
+    let (a, b) = if past {
+        (t - hi, t - w.lo as i64)
+    } else {
+        (t + w.lo as i64, t + hi)
+    };
+    (a.max(0)..=b.min(n - 1)).map(|k| k as usize).collect()
+}
+
+fn rho(f: &Formula, s: &Sig, t: usize, n: usize) -> f64 {
+    match f {
+        Formula::Const(true) => f64::INFINITY,
+        Formula::Const(false) => f64::NEG_INFINITY,
+        Formula::Pred(c, a, b) => {
+            let (x, y) = (term(a, s, t, n)[0], term(b, s, t, n)[0]);
+            match c {
+                Cmp::Gt | Cmp::Ge => x - y,
+                Cmp::Lt | Cmp::Le => y - x,
+            }
+        }
+        Formula::BoolSignal(_) => {
+            if s.b[t] != 0.0 {
+                f64::INFINITY
+            } else {
+                f64::NEG_INFINITY
+            }
+        }
+        Formula::BoolObs(_) => unreachable!(),
+        Formula::Not(a) => -rho(a, s, t, n),
+        Formula::And(v) => v
+            .iter()
+            .map(|g| rho(g, s, t, n))
+            .fold(f64::INFINITY, f64::min),
+        Formula::Or(v) => v
+            .iter()
+            .map(|g| rho(g, s, t, n))
+            .fold(f64::NEG_INFINITY, f64::max),
+        Formula::Implies(a, b) => (-rho(a, s, t, n)).max(rho(b, s, t, n)),
+        Formula::Temporal(op, w, a) => match op {
+            TemporalOp::Always => window(t, w, n, false)
+                .iter()
+                .map(|&k| rho(a, s, k, n))
+                .fold(f64::INFINITY, f64::min),
+            TemporalOp::Eventually => window(t, w, n, false)
+                .iter()
+                .map(|&k| rho(a, s, k, n))
+                .fold(f64::NEG_INFINITY, f64::max),
+            TemporalOp::Historically => window(t, w, n, true)
+                .iter()
+                .map(|&k| rho(a, s, k, n))
+                .fold(f64::INFINITY, f64::min),
+            TemporalOp::Once => window(t, w, n, true)
+                .iter()
+                .map(|&k| rho(a, s, k, n))
+                .fold(f64::NEG_INFINITY, f64::max),
+            TemporalOp::Next => {
+                if t + 1 < n {
+                    rho(a, s, t + 1, n)
+                } else {
+                    f64::NEG_INFINITY
+                }
+            }
+            TemporalOp::Prev => {
+                if t >= 1 {
+                    rho(a, s, t - 1, n)
+                } else {
+                    f64::NEG_INFINITY
+                }
+            }
+        },
+        Formula::TemporalBinary(op, w, a, b) => {
+            let past = *op == TemporalBinOp::Since;
+            let mut best = f64::NEG_INFINITY;
+            for tp in window(t, w, n, past) {
+                let between: Vec<usize> = if past {
+                    (tp + 1..=t).collect()
+                } else {
+                    (t..tp).collect()
+                };
+                let m = between
+                    .iter()
+                    .map(|&k| rho(a, s, k, n))
+                    .fold(rho(b, s, tp, n), f64::min);
+                best = best.max(m);
+            }
+            best
+        }
+    }
+}
+
+// ---------------------------------------------------------------- random formulas
+
+fn interval() -> impl Strategy<Value = String> {
+    prop_oneof![
+        Just(String::new()),
+        (0u32..4, 0u32..7).prop_map(|(a, w)| format!("[{a}, {}]", a + w)),
+        (0u32..4).prop_map(|a| format!("[{a}, inf)")),
+    ]
+}
+
+fn constant() -> impl Strategy<Value = String> {
+    (-8i32..8).prop_map(|c| format!("{}", c as f64 / 2.0))
+}
+
+fn atom() -> impl Strategy<Value = String> {
+    prop_oneof![
+        constant().prop_map(|c| format!("x > {c}")),
+        constant().prop_map(|c| format!("y <= {c}")),
+        Just("x < y".to_string()),
+        constant().prop_map(|c| format!("abs(x - y) >= {c}")),
+        constant().prop_map(|c| format!("norm(v) < {c}")),
+        constant().prop_map(|c| format!("v[0] + x * 2 > {c}")),
+        constant().prop_map(|c| format!("dot(v, v) - y >= {c}")),
+        constant().prop_map(|c| format!("max(x, y, 0) - min(x, v[1]) > {c}")),
+        Just("b".to_string()),
+        Just("true".to_string()),
+        Just("false".to_string()),
+        (0u32..8).prop_map(|c| format!("first_time(x > 0) <= {c}")),
+        (0u32..8).prop_map(|c| format!("first_time(b || y > 1) > {c}")),
+        constant().prop_map(|c| format!("-x >= {c}")),
+    ]
+}
+
+fn formula() -> impl Strategy<Value = String> {
+    atom().prop_recursive(5, 48, 2, |inner| {
+        prop_oneof![
+            inner.clone().prop_map(|f| format!("!({f})")),
+            (interval(), inner.clone()).prop_map(|(i, f)| format!("always{i} ({f})")),
+            (interval(), inner.clone()).prop_map(|(i, f)| format!("eventually{i} ({f})")),
+            (interval(), inner.clone()).prop_map(|(i, f)| format!("historically{i} ({f})")),
+            (interval(), inner.clone()).prop_map(|(i, f)| format!("once{i} ({f})")),
+            inner.clone().prop_map(|f| format!("next ({f})")),
+            inner.clone().prop_map(|f| format!("prev ({f})")),
+            (inner.clone(), inner.clone()).prop_map(|(f, g)| format!("({f}) && ({g})")),
+            (inner.clone(), inner.clone()).prop_map(|(f, g)| format!("({f}) || ({g})")),
+            (inner.clone(), inner.clone()).prop_map(|(f, g)| format!("({f}) -> ({g})")),
+            (inner.clone(), interval(), inner.clone())
+                .prop_map(|(f, i, g)| format!("({f}) until{i} ({g})")),
+            (inner.clone(), interval(), inner.clone())
+                .prop_map(|(f, i, g)| format!("({f}) since{i} ({g})")),
+        ]
+    })
+}
+
+fn values(n: usize) -> impl Strategy<Value = Vec<f64>> {
+    proptest::collection::vec((-12i32..12).prop_map(|v| v as f64 / 4.0), n)
+}
+
+fn sig() -> impl Strategy<Value = Sig> {
+    (1usize..13).prop_flat_map(|n| {
+        (
+            values(n),
+            values(n),
+            values(n),
+            values(n),
+            proptest::collection::vec(0u8..2, n),
+        )
+            .prop_map(|(x, y, v0, v1, b)| Sig {
+                x,
+                y,
+                v0,
+                v1,
+                b: b.into_iter().map(f64::from).collect(),
+            })
+    })
+}
+
+fn column<'a>(s: &'a Sig, name: &str) -> Option<&'a [f64]> {
+    Some(match name {
+        "x" => &s.x,
+        "y" => &s.y,
+        "v[0]" => &s.v0,
+        "v[1]" => &s.v1,
+        "b" => &s.b,
+        _ => return None,
+    })
+}
+
+fn same(a: f64, b: f64) -> bool {
+    a == b || (a.is_nan() && b.is_nan())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 3000, .. ProptestConfig::default() })]
+
+    #[test]
+    fn optimised_unoptimised_and_naive_agree(src in formula(), s in sig()) {
+        let f = compile_formula(&src, &signals(), None).map_err(|e| TestCaseError::fail(format!("{src}: {e:?}")))?;
+        let n = s.x.len();
+        let naive: Vec<f64> = (0..n).map(|t| rho(&f.formula, &s, t, n)).collect();
+        for optimize in [false, true] {
+            let p = lower_formula(&f, optimize);
+            p.validate().map_err(|e| TestCaseError::fail(e.to_string()))?;
+            let trace = if p.inputs.is_empty() { Trace::empty_columns(n) } else {
+                Trace::from_lookup(&p, |name| column(&s, name)).map_err(|e| TestCaseError::fail(e.to_string()))?
+            };
+            let got = evaluate(&p, &trace).remove(0);
+            for t in 0..n {
+                prop_assert!(same(got[t], naive[t]), "{src}\noptimize={optimize} t={t}: got {} naive {}\n{p}", got[t], naive[t]);
+            }
+        }
+    }
+}
+
+#[test]
+fn window_fusion_and_sharing() {
+    let f = compile_formula(
+        "always[0,5] (always[2,3] (x > 0)) && eventually (x > 0)",
+        &signals(),
+        None,
+    )
+    .unwrap();
+    let p = lower_formula(&f, true);
+    let text = p.to_string();
+    assert!(text.contains("always[2, 8]"), "{text}");
+    // `x > 0` is computed once.
+    assert_eq!(text.matches("input x").count(), 1, "{text}");
+    let f = compile_formula("!!(x > 1) && !(always (y < 2))", &signals(), None).unwrap();
+    let text = lower_formula(&f, true).to_string();
+    assert!(
+        !text.contains("neg"),
+        "negation pushed to the predicates:\n{text}"
+    );
+}
+
+#[test]
+fn paper_tasks_lower_and_share_subformulas() {
+    for name in [
+        "door",
+        "panda_reach",
+        "pick_place",
+        "frozenlake4x4",
+        "frozenlake8x8",
+    ] {
+        let path = format!("{}/../tasks/{name}.task", env!("CARGO_MANIFEST_DIR"));
+        let (_, out) = stlc_compiler::check_path(std::path::Path::new(&path)).unwrap();
+        let task = out.task.expect("checks");
+        let p = lower_task(&task, true);
+        p.validate().unwrap();
+        assert_eq!(p.roots.len(), task.specs.len());
+    }
+}

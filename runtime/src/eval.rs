@@ -1,0 +1,323 @@
+//! Offline evaluation: every node's whole signal, node by node in topological order,
+//! over reused buffers. Constants and inputs are never materialised unless a kernel
+//! needs a buffer.
+
+use std::collections::VecDeque;
+
+use crate::kernels::{self, Agg, MaxAgg, MinAgg};
+use crate::program::{InputKind, NodeId, Op, Program};
+use crate::trace::Trace;
+
+/// A node's value during evaluation.
+enum Val {
+    Const(f64),
+    Input(u32),
+    Buf(Vec<f64>),
+    Freed,
+}
+
+/// Where to read a value from.
+#[derive(Clone, Copy)]
+enum Src<'v> {
+    Scalar(f64),
+    Slice(&'v [f64]),
+}
+
+impl Src<'_> {
+    #[inline(always)]
+    fn at(&self, i: usize) -> f64 {
+        match self {
+            Src::Scalar(c) => *c,
+            Src::Slice(s) => s[i],
+        }
+    }
+}
+
+/// Reusable evaluation state: a buffer pool and scratch space. Keep one per thread and
+/// call [`Evaluator::run`] repeatedly to avoid allocation.
+#[derive(Default)]
+pub struct Evaluator {
+    pool: Vec<Vec<f64>>,
+    deque: VecDeque<(usize, f64)>,
+}
+
+/// Evaluates every root of `program` over `trace`: one robustness signal per root.
+pub fn evaluate(program: &Program, trace: &Trace<'_>) -> Vec<Vec<f64>> {
+    let roots: Vec<NodeId> = program.roots.iter().map(|r| r.node).collect();
+    Evaluator::default().run(program, trace, &roots)
+}
+
+impl Evaluator {
+    fn take(&mut self, n: usize) -> Vec<f64> {
+        let mut v = self.pool.pop().unwrap_or_default();
+        v.clear();
+        v.resize(n, 0.0);
+        v
+    }
+
+    fn give(&mut self, v: Vec<f64>) {
+        if v.capacity() > 0 {
+            self.pool.push(v);
+        }
+    }
+
+    /// The signals of `wanted` (node ids), in that order.
+    pub fn run(
+        &mut self,
+        program: &Program,
+        trace: &Trace<'_>,
+        wanted: &[NodeId],
+    ) -> Vec<Vec<f64>> {
+        let n = trace.len();
+        let nodes = &program.nodes;
+        // Only what the wanted nodes depend on, and when each value is last read.
+        let mut needed = vec![false; nodes.len()];
+        for &w in wanted {
+            needed[w as usize] = true;
+        }
+        let mut last_use = vec![0usize; nodes.len()];
+        for i in (0..nodes.len()).rev() {
+            if needed[i] {
+                for c in nodes[i].children() {
+                    needed[c as usize] = true;
+                    last_use[c as usize] = last_use[c as usize].max(i);
+                }
+            }
+        }
+        let mut keep = vec![false; nodes.len()];
+        for &w in wanted {
+            keep[w as usize] = true;
+        }
+        let mut vals: Vec<Val> = (0..nodes.len()).map(|_| Val::Freed).collect();
+        for i in 0..nodes.len() {
+            if !needed[i] {
+                continue;
+            }
+            let v = self.node(&nodes[i], &vals, trace, program, n);
+            vals[i] = v;
+            for c in nodes[i].children() {
+                let c = c as usize;
+                if last_use[c] == i && !keep[c] {
+                    if let Val::Buf(b) = std::mem::replace(&mut vals[c], Val::Freed) {
+                        self.give(b);
+                    }
+                }
+            }
+        }
+        wanted
+            .iter()
+            .map(|&w| match &vals[w as usize] {
+                Val::Const(c) => vec![*c; n],
+                Val::Input(col) => self.bool_or_real(program, trace, *col),
+                Val::Buf(b) => b.clone(),
+                Val::Freed => vec![],
+            })
+            .collect()
+    }
+
+    fn bool_or_real(&self, program: &Program, trace: &Trace<'_>, col: u32) -> Vec<f64> {
+        let data = trace.column(col);
+        match program.inputs[col as usize].kind {
+            InputKind::Real => data.to_vec(),
+            InputKind::Bool => data.iter().map(|&v| bool_value(v)).collect(),
+        }
+    }
+
+    fn node(
+        &mut self,
+        op: &Op,
+        vals: &[Val],
+        trace: &Trace<'_>,
+        program: &Program,
+        n: usize,
+    ) -> Val {
+        let src = |id: NodeId| -> Src<'_> {
+            match &vals[id as usize] {
+                Val::Const(c) => Src::Scalar(*c),
+                Val::Input(col) => Src::Slice(trace.column(*col)),
+                Val::Buf(b) => Src::Slice(b),
+                Val::Freed => unreachable!("node {id} read after it was freed"),
+            }
+        };
+        match op {
+            Op::Const(c) => Val::Const(*c),
+            Op::Input(col) => Val::Input(*col),
+            Op::BoolInput(col) => {
+                let mut out = self.take(n);
+                for (o, &v) in out.iter_mut().zip(trace.column(*col)) {
+                    *o = bool_value(v);
+                }
+                let _ = program;
+                Val::Buf(out)
+            }
+            Op::Neg(a) => self.map1(src(*a), n, |x| -x),
+            Op::Abs(a) => self.map1(src(*a), n, f64::abs),
+            Op::Add(a, b) => self.map2(src(*a), src(*b), n, |x, y| x + y),
+            Op::Sub(a, b) => self.map2(src(*a), src(*b), n, |x, y| x - y),
+            Op::Mul(a, b) => self.map2(src(*a), src(*b), n, |x, y| x * y),
+            Op::Div(a, b) => self.map2(src(*a), src(*b), n, |x, y| x / y),
+            Op::Min(args) => self.fold::<MinAgg>(args, &src, n),
+            Op::Max(args) => self.fold::<MaxAgg>(args, &src, n),
+            Op::Norm(args) => {
+                let mut out = self.take(n);
+                out.fill(0.0);
+                for &a in args {
+                    let s = src(a);
+                    for (i, o) in out.iter_mut().enumerate() {
+                        let v = s.at(i);
+                        *o += v * v;
+                    }
+                }
+                out.iter_mut().for_each(|o| *o = o.sqrt());
+                Val::Buf(out)
+            }
+            Op::Dot(a, b) => {
+                let mut out = self.take(n);
+                out.fill(0.0);
+                for (&x, &y) in a.iter().zip(b) {
+                    let (sx, sy) = (src(x), src(y));
+                    for (i, o) in out.iter_mut().enumerate() {
+                        *o += sx.at(i) * sy.at(i);
+                    }
+                }
+                Val::Buf(out)
+            }
+            Op::FirstTime(a) => Val::Const(match src(*a) {
+                Src::Scalar(c) => {
+                    if c >= 0.0 && n > 0 {
+                        0.0
+                    } else {
+                        f64::INFINITY
+                    }
+                }
+                Src::Slice(s) => kernels::first_time(s),
+            }),
+            Op::Always(w, a) => self.window(src(*a), n, |x, out| {
+                kernels::future_window::<MinAgg>(x, w.lo, w.hi, out)
+            }),
+            Op::Eventually(w, a) => self.window(src(*a), n, |x, out| {
+                kernels::future_window::<MaxAgg>(x, w.lo, w.hi, out)
+            }),
+            Op::Historically(w, a) => self.window(src(*a), n, |x, out| {
+                kernels::past_window::<MinAgg>(x, w.lo, w.hi, out)
+            }),
+            Op::Once(w, a) => self.window(src(*a), n, |x, out| {
+                kernels::past_window::<MaxAgg>(x, w.lo, w.hi, out)
+            }),
+            Op::Until(hi, a, b) | Op::Since(hi, a, b) => {
+                let is_until = matches!(op, Op::Until(..));
+                let (sa, sb) = (src(*a), src(*b));
+                let mut tmp_a = None;
+                let mut tmp_b = None;
+                let pa: &[f64] = match sa {
+                    Src::Slice(s) => s,
+                    Src::Scalar(c) => tmp_a.insert(vec![c; n]),
+                };
+                let pb: &[f64] = match sb {
+                    Src::Slice(s) => s,
+                    Src::Scalar(c) => tmp_b.insert(vec![c; n]),
+                };
+                let mut out = self.pool.pop().unwrap_or_default();
+                out.clear();
+                out.resize(n, 0.0);
+                if is_until {
+                    kernels::until(pa, pb, *hi, &mut out, &mut self.deque);
+                } else {
+                    kernels::since(pa, pb, *hi, &mut out, &mut self.deque);
+                }
+                Val::Buf(out)
+            }
+        }
+    }
+
+    fn map1(&mut self, a: Src<'_>, n: usize, f: impl Fn(f64) -> f64) -> Val {
+        match a {
+            Src::Scalar(c) => Val::Const(f(c)),
+            Src::Slice(s) => {
+                let mut out = self.take(n);
+                for (o, &v) in out.iter_mut().zip(s) {
+                    *o = f(v);
+                }
+                Val::Buf(out)
+            }
+        }
+    }
+
+    fn map2(&mut self, a: Src<'_>, b: Src<'_>, n: usize, f: impl Fn(f64, f64) -> f64) -> Val {
+        match (a, b) {
+            (Src::Scalar(x), Src::Scalar(y)) => Val::Const(f(x, y)),
+            (Src::Slice(x), Src::Scalar(y)) => {
+                let mut out = self.take(n);
+                for (o, &v) in out.iter_mut().zip(x) {
+                    *o = f(v, y);
+                }
+                Val::Buf(out)
+            }
+            (Src::Scalar(x), Src::Slice(y)) => {
+                let mut out = self.take(n);
+                for (o, &v) in out.iter_mut().zip(y) {
+                    *o = f(x, v);
+                }
+                Val::Buf(out)
+            }
+            (Src::Slice(x), Src::Slice(y)) => {
+                let mut out = self.take(n);
+                for ((o, &u), &v) in out.iter_mut().zip(x).zip(y) {
+                    *o = f(u, v);
+                }
+                Val::Buf(out)
+            }
+        }
+    }
+
+    fn fold<'v, A: Agg>(
+        &mut self,
+        args: &[NodeId],
+        src: &dyn Fn(NodeId) -> Src<'v>,
+        n: usize,
+    ) -> Val {
+        let mut constant = A::ID;
+        let mut slices = Vec::new();
+        for &a in args {
+            match src(a) {
+                Src::Scalar(c) => constant = A::op(constant, c),
+                Src::Slice(s) => slices.push(s),
+            }
+        }
+        let Some((first, rest)) = slices.split_first() else {
+            return Val::Const(constant);
+        };
+        let mut out = self.take(n);
+        for (o, &v) in out.iter_mut().zip(*first) {
+            *o = A::op(v, constant);
+        }
+        for s in rest {
+            for (o, &v) in out.iter_mut().zip(*s) {
+                *o = A::op(*o, v);
+            }
+        }
+        Val::Buf(out)
+    }
+
+    fn window(&mut self, a: Src<'_>, n: usize, kernel: impl FnOnce(&[f64], &mut [f64])) -> Val {
+        let mut out = self.take(n);
+        match a {
+            Src::Slice(s) => kernel(s, &mut out),
+            Src::Scalar(c) => {
+                let x = vec![c; n];
+                kernel(&x, &mut out);
+            }
+        }
+        Val::Buf(out)
+    }
+}
+
+/// A boolean column's robustness: ⊤ = +∞ where nonzero, ⊥ = −∞ where zero.
+#[inline]
+pub fn bool_value(v: f64) -> f64 {
+    if v != 0.0 {
+        f64::INFINITY
+    } else {
+        f64::NEG_INFINITY
+    }
+}
