@@ -198,11 +198,7 @@ pub enum FrontierUpdate {
     NaiveMerge,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Normalization {
-    Tanh,
-    Linear,
-}
+pub use stlc_runtime::Normalization;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct LearnConfig {

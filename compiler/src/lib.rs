@@ -15,6 +15,7 @@ pub mod show;
 pub mod source;
 pub mod suggest;
 pub mod syntax_errors;
+pub mod tracefile;
 pub mod types;
 
 use std::path::Path;

@@ -10,6 +10,8 @@ use serde_json::json;
 
 use stlc_compiler::{check_path, codes::Code, envs, render, show, Severity};
 
+mod eval;
+
 #[derive(Parser)]
 #[command(
     name = "stlc",
@@ -25,6 +27,12 @@ struct Cli {
 enum Format {
     Human,
     Json,
+}
+
+#[derive(Copy, Clone, PartialEq, Eq, ValueEnum)]
+enum Emit {
+    /// The optimised program, one node per line.
+    Ir,
 }
 
 #[derive(Copy, Clone, PartialEq, Eq, ValueEnum)]
@@ -44,6 +52,28 @@ enum Command {
         format: Format,
         #[arg(long, value_enum, default_value_t = Color::Auto)]
         color: Color,
+        /// Also print the optimised IR of each task that checks.
+        #[arg(long, value_enum)]
+        emit: Option<Emit>,
+    },
+    /// Evaluate robustness on a trace (CSV with a header row, or .npz): each spec of a
+    /// task, or an ad-hoc formula with --formula.
+    Eval {
+        /// The task whose specs to evaluate (omit with --formula).
+        task: Option<PathBuf>,
+        /// An ad-hoc formula over the trace's signals, e.g. 'always[0,10](x > 0.1)'.
+        #[arg(long, conflicts_with = "task")]
+        formula: Option<String>,
+        #[arg(long)]
+        trace: PathBuf,
+        /// Print the whole robustness signal, not only the value at t = 0.
+        #[arg(long)]
+        all: bool,
+        /// Seconds per sample, for durations in an ad-hoc formula.
+        #[arg(long)]
+        dt: Option<f64>,
+        #[arg(long, value_enum, default_value_t = Format::Human)]
+        format: Format,
     },
     /// Print what a task means: env schema, signals, specs in samples, resolved settings.
     Show {
@@ -67,7 +97,23 @@ fn main() -> ExitCode {
             files,
             format,
             color,
-        } => check(&files, format, color),
+            emit,
+        } => check(&files, format, color, emit),
+        Command::Eval {
+            task,
+            formula,
+            trace,
+            all,
+            dt,
+            format,
+        } => eval::run(
+            task.as_deref(),
+            formula.as_deref(),
+            &trace,
+            all,
+            dt,
+            format == Format::Json,
+        ),
         Command::Show { file, format } => show_task(&file, format),
         Command::Explain { code } => explain(code.as_deref()),
     })
@@ -87,7 +133,7 @@ fn color_choice(color: Color) -> ColorChoice {
     }
 }
 
-fn check(files: &[PathBuf], format: Format, color: Color) -> u8 {
+fn check(files: &[PathBuf], format: Format, color: Color, emit: Option<Emit>) -> u8 {
     let mut stderr = StandardStream::stderr(color_choice(color));
     let mut all = Vec::new();
     let (mut errors, mut warnings, mut io_failed) = (0usize, 0usize, false);
@@ -118,6 +164,9 @@ fn check(files: &[PathBuf], format: Format, color: Color) -> u8 {
                         String::new()
                     };
                     println!("{}: ok{extra}", file.name);
+                    if let (Some(Emit::Ir), Some(task)) = (emit, &out.task) {
+                        print!("{}", stlc_compiler::ir::lower_task(task, true));
+                    }
                 } else {
                     eprintln!(
                         "{}: {e} error{}{}",

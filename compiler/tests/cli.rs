@@ -126,3 +126,113 @@ fn show_and_explain() {
     let out = stlc(&["explain", "envs"]);
     assert!(text(&out.stdout).contains("FrozenLake8x8-v1"));
 }
+
+#[test]
+fn eval_formula_value_and_signal() {
+    let out = stlc(&[
+        "eval",
+        "--formula",
+        "(x > 0) until[0,100] (y > 0.5)",
+        "--trace",
+        "tests/fixtures/traces/xy.csv",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let v: f64 = text(&out.stdout).trim().parse().unwrap();
+    assert!((v - 0.2).abs() < 1e-12);
+    let out = stlc(&[
+        "eval",
+        "--formula",
+        "always[0,2](x > 0.1)",
+        "--trace",
+        "tests/fixtures/traces/xy.csv",
+        "--all",
+        "--format",
+        "json",
+    ]);
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["signal"].as_array().unwrap().len(), 4);
+    assert_eq!(doc["robustness"], -1.1);
+    // Windows past the end give the identity, written as a string in JSON.
+    let out = stlc(&[
+        "eval",
+        "--formula",
+        "eventually[5,6](x > 0)",
+        "--trace",
+        "tests/fixtures/traces/xy.csv",
+        "--format",
+        "json",
+    ]);
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["robustness"], "-inf");
+}
+
+#[test]
+fn eval_task_raw_and_normalised() {
+    let out = stlc(&[
+        "eval",
+        "tasks/panda_reach.task",
+        "--trace",
+        "tests/fixtures/traces/reach.csv",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let specs = doc["specs"].as_array().unwrap();
+    assert_eq!(specs[0]["spec"], "reach");
+    assert!((specs[0]["robustness"].as_f64().unwrap() - 0.15).abs() < 1e-12);
+    // Reached at sample 2: 50 − 2.
+    assert_eq!(specs[1]["robustness"], 48.0);
+    assert!((specs[1]["normalized"].as_f64().unwrap() - (48.0f64 / 50.0).tanh()).abs() < 1e-12);
+}
+
+#[test]
+fn eval_bad_traces_name_the_culprit() {
+    let out = stlc(&[
+        "eval",
+        "--formula",
+        "x > 0",
+        "--trace",
+        "tests/fixtures/traces/ragged.csv",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out.stderr).contains("line 3"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = stlc(&[
+        "eval",
+        "--formula",
+        "x > 0",
+        "--trace",
+        "tests/fixtures/traces/nan.csv",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(err.contains("`x`") && err.contains("sample 1"), "{err}");
+    let out = stlc(&[
+        "eval",
+        "tasks/door.task",
+        "--trace",
+        "tests/fixtures/traces/xy.csv",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out.stderr).contains("`hinge`"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = stlc(&["eval", "--formula", "x > 0", "--trace", "no/such.csv"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn emit_ir() {
+    let out = stlc(&["check", "--emit", "ir", "tasks/panda_reach.task"]);
+    let s = text(&out.stdout);
+    assert!(s.contains("first_time"), "{s}");
+    assert!(s.contains("spec quick ="), "{s}");
+    // `d <= 0.2` is shared by both specs.
+    assert_eq!(s.matches("sub %1, %0").count(), 1, "{s}");
+}

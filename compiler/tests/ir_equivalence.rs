@@ -4,6 +4,8 @@
 //! naive evaluator — a direct transcription of the semantics table in
 //! docs/language.md §7 — agree exactly at every sample.
 
+#![allow(clippy::needless_range_loop)]
+
 use proptest::prelude::*;
 use stlc_compiler::hir::{ArithOp, Cmp, Formula, TemporalBinOp, TemporalOp, Term, Window};
 use stlc_compiler::ir::{lower_formula, lower_task};
@@ -320,5 +322,63 @@ fn paper_tasks_lower_and_share_subformulas() {
         let p = lower_task(&task, true);
         p.validate().unwrap();
         assert_eq!(p.roots.len(), task.specs.len());
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1500, .. ProptestConfig::default() })]
+
+    /// p_t = ρ(φ, τ[0..=t], 0): the incremental computation equals evaluating every
+    /// prefix offline.
+    #[test]
+    fn prefix_robustness_equals_offline_on_every_prefix(src in formula(), s in sig()) {
+        let f = compile_formula(&src, &signals(), None).unwrap();
+        let n = s.x.len();
+        let p = lower_formula(&f, true);
+        let full = if p.inputs.is_empty() { Trace::empty_columns(n) } else { Trace::from_lookup(&p, |name| column(&s, name)).unwrap() };
+        let got = if p.inputs.is_empty() {
+            // No inputs: the prefix values are those of a constant formula.
+            (0..n).map(|t| evaluate(&p, &Trace::empty_columns(t + 1))[0][0]).collect::<Vec<_>>()
+        } else {
+            stlc_runtime::prefix_robustness(&p, &full).remove(0)
+        };
+        for t in 0..n {
+            let cut = Sig { x: s.x[..=t].to_vec(), y: s.y[..=t].to_vec(), v0: s.v0[..=t].to_vec(), v1: s.v1[..=t].to_vec(), b: s.b[..=t].to_vec() };
+            let expect = rho(&f.formula, &cut, 0, t + 1);
+            prop_assert!(same(got[t], expect), "{src}\nt={t}: prefix {} naive {}\n{p}", got[t], expect);
+        }
+    }
+
+    /// The online monitor, fed in random chunks, ends with the offline signal, and every
+    /// value it declared final was already the offline value of the whole trace.
+    #[test]
+    fn monitor_matches_offline(src in formula(), s in sig(), chunk in 1usize..5) {
+        let f = compile_formula(&src, &signals(), None).unwrap();
+        let n = s.x.len();
+        let p = lower_formula(&f, true);
+        if p.inputs.is_empty() { return Ok(()); }
+        let full = Trace::from_lookup(&p, |name| column(&s, name)).unwrap();
+        let offline = evaluate(&p, &full).remove(0);
+        let cols: Vec<&[f64]> = p.inputs.iter().map(|i| column(&s, &i.name).unwrap()).collect();
+        let mut m = stlc_runtime::Monitor::new(p.clone());
+        let mut verdicts = Vec::new();
+        let mut t = 0;
+        while t < n {
+            let e = (t + chunk).min(n);
+            let part: Vec<&[f64]> = cols.iter().map(|c| &c[t..e]).collect();
+            m.push_many(&part).unwrap();
+            verdicts.extend(m.verdicts(0));
+            t = e;
+        }
+        for (k, v) in verdicts.iter().enumerate() {
+            prop_assert!(same(*v, offline[k]), "{src}\nverdict {k}: {v} offline {}", offline[k]);
+        }
+        m.finish();
+        verdicts.extend(m.verdicts(0));
+        prop_assert_eq!(verdicts.len(), n);
+        for k in 0..n {
+            prop_assert!(same(m.current(0)[k], offline[k]), "{src}\nk={k}: monitor {} offline {}\n{p}", m.current(0)[k], offline[k]);
+            prop_assert!(same(verdicts[k], offline[k]));
+        }
     }
 }

@@ -122,7 +122,7 @@ pub fn sliding_backward<A: Agg>(x: &[f64], w: usize, out: &mut [f64]) {
         let b = t.saturating_sub(w - 1);
         while j > b {
             j -= 1;
-            h = if (j + 1) % w == 0 || (j / w == last_block && j == n - 1) {
+            h = if (j + 1).is_multiple_of(w) || (j / w == last_block && j == n - 1) {
                 x[j]
             } else {
                 A::op(h, x[j])

@@ -8,11 +8,19 @@
 //!
 //! The input is a [`program::Program`], which the compiler produces.
 
+// The kernels index several buffers at offsets from one loop variable; iterator chains
+// would hide the window arithmetic that the comments explain.
+#![allow(clippy::needless_range_loop)]
+
 pub mod eval;
+pub mod incremental;
 pub mod kernels;
+pub mod normalize;
 pub mod program;
 pub mod trace;
 
 pub use eval::{evaluate, Evaluator};
+pub use incremental::{prefix_robustness, Incremental, Monitor};
+pub use normalize::{normalize, Normalization};
 pub use program::{Input, InputKind, NodeId, Op, Program, Root, Window};
 pub use trace::{Trace, TraceError};

@@ -10,7 +10,8 @@
 //! - n-ary min/max flattened, deduplicated and sorted; ±∞ operands absorbed;
 //! - nested windows of the same kind fused: `G[a,b] G[c,d] φ = G[a+c, b+d] φ` (likewise
 //!   F, H, O), since consecutive windows of width ≥ 1 overlap or touch;
-//! - `G[0,0] φ = φ`, a window from 0 over a constant is the constant.
+//! - `G[0,0] φ = φ`; a window from 0 over a signal that is constant along the trace (a
+//!   constant, `first_time(...)` and arithmetic on them) is that signal.
 //!
 //! Always applied (the runtime relies on it): `φ U[a,b] ψ = G[0,a−1] φ ∧ F[a,a](φ U[0,b−a] ψ)`
 //! and its past mirror for since, which leaves only untils from 0, evaluated in O(N).
@@ -141,6 +142,19 @@ impl Builder {
         self.nodes.push(key.0.clone());
         self.memo.insert(key, id);
         id
+    }
+
+    /// The node has the same value at every sample of a trace.
+    fn trace_constant(&self, id: NodeId) -> bool {
+        match self.op(id) {
+            Op::Const(_) | Op::FirstTime(_) => true,
+            Op::Neg(a) | Op::Abs(a) => self.trace_constant(*a),
+            Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) => {
+                self.trace_constant(*a) && self.trace_constant(*b)
+            }
+            Op::Min(v) | Op::Max(v) | Op::Norm(v) => v.iter().all(|x| self.trace_constant(*x)),
+            _ => false,
+        }
     }
 
     fn as_const(&self, id: NodeId) -> Option<f64> {
@@ -331,9 +345,10 @@ impl Builder {
             if w.lo == 0 && w.hi == Some(0) {
                 return a;
             }
-            // A window that starts now is never empty, so over a constant it is that
-            // constant; a later start can run off the trace end and give the identity.
-            if w.lo == 0 && self.as_const(a).is_some() {
+            // A window that starts now is never empty, so over a signal that is the same
+            // at every sample (a constant, `first_time`) it is that signal; a later start
+            // can run off the trace end and give the identity.
+            if w.lo == 0 && self.trace_constant(a) {
                 return a;
             }
             if let Some((inner, w2, x)) = WindowOp::of(self.op(a)) {

@@ -1,0 +1,318 @@
+//! Trace files for `stlc eval`: CSV with a header row (vector components as `v[0]`,
+//! `v[1]`, …) and NumPy `.npz` archives (one array per signal: shape `(N,)` for a scalar
+//! or a boolean, `(N, k)` for a vector).
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use crate::types::Ty;
+
+/// One column of samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Column {
+    /// `x` or `v[1]`.
+    pub name: String,
+    pub values: Vec<f64>,
+    pub is_bool: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TraceData {
+    pub columns: Vec<Column>,
+}
+
+#[derive(Debug)]
+pub enum TraceFileError {
+    Io(PathBuf, std::io::Error),
+    Format(PathBuf, String),
+}
+
+impl fmt::Display for TraceFileError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            TraceFileError::Io(p, e) => write!(f, "cannot read `{}`: {e}", p.display()),
+            TraceFileError::Format(p, m) => write!(f, "`{}`: {m}", p.display()),
+        }
+    }
+}
+
+impl std::error::Error for TraceFileError {}
+
+impl TraceData {
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        self.columns
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| c.values.as_slice())
+    }
+
+    /// The signals the columns make up: `v[0]`, `v[1]`, … form a `vec2` named `v`.
+    pub fn signals(&self) -> Vec<(String, Ty)> {
+        let mut vectors: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+        let mut out = Vec::new();
+        for c in &self.columns {
+            if let Some((base, idx)) = split_component(&c.name) {
+                vectors.entry(base.to_string()).or_default().push(idx);
+            } else {
+                out.push((
+                    c.name.clone(),
+                    if c.is_bool { Ty::Bool } else { Ty::Scalar },
+                ));
+            }
+        }
+        for (base, mut idx) in vectors {
+            idx.sort_unstable();
+            // Only a complete run v[0..k] is a vector; anything else stays scalar columns.
+            if idx.iter().enumerate().all(|(i, &k)| i == k) {
+                out.push((base, Ty::Vec(idx.len())));
+            }
+        }
+        out
+    }
+}
+
+fn split_component(name: &str) -> Option<(&str, usize)> {
+    let open = name.find('[')?;
+    let inner = name[open + 1..].strip_suffix(']')?;
+    Some((&name[..open], inner.trim().parse().ok()?))
+}
+
+/// Reads a `.csv` or `.npz` trace.
+pub fn read(path: &Path) -> Result<TraceData, TraceFileError> {
+    let bytes = std::fs::read(path).map_err(|e| TraceFileError::Io(path.to_path_buf(), e))?;
+    let fail = |m: String| TraceFileError::Format(path.to_path_buf(), m);
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("npz") => read_npz(&bytes).map_err(fail),
+        _ => {
+            let text = String::from_utf8(bytes)
+                .map_err(|_| fail("not UTF-8 text; traces are CSV or .npz".into()))?;
+            read_csv(&text).map_err(fail)
+        }
+    }
+}
+
+/// CSV: a header row of names, then one row of numbers per sample.
+pub fn read_csv(text: &str) -> Result<TraceData, String> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let Some((_, header)) = lines.next() else {
+        return Err("empty file: expected a header row of signal names".into());
+    };
+    let names: Vec<String> = header
+        .split(',')
+        .map(|h| h.trim().trim_matches('"').to_string())
+        .collect();
+    for (i, n) in names.iter().enumerate() {
+        if n.is_empty() {
+            return Err(format!("column {} of the header has no name", i + 1));
+        }
+        if names[..i].contains(n) {
+            return Err(format!("column `{n}` appears twice in the header"));
+        }
+    }
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    for (lineno, line) in lines {
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() != names.len() {
+            return Err(format!(
+                "line {}: {} fields, but the header has {}",
+                lineno + 1,
+                fields.len(),
+                names.len()
+            ));
+        }
+        for ((f, col), name) in fields.iter().zip(&mut cols).zip(&names) {
+            let v: f64 = f.trim().parse().map_err(|_| {
+                format!(
+                    "line {}: `{}` in column `{name}` is not a number",
+                    lineno + 1,
+                    f.trim()
+                )
+            })?;
+            col.push(v);
+        }
+    }
+    Ok(TraceData {
+        columns: names
+            .into_iter()
+            .zip(cols)
+            .map(|(name, values)| Column {
+                name,
+                values,
+                is_bool: false,
+            })
+            .collect(),
+    })
+}
+
+/// NumPy `.npz`: a zip of `.npy` arrays (stored or deflated, as `np.savez` and
+/// `np.savez_compressed` write them).
+pub fn read_npz(bytes: &[u8]) -> Result<TraceData, String> {
+    let mut archive = zip::ZipArchive::new(std::io::Cursor::new(bytes))
+        .map_err(|e| format!("not an .npz archive: {e}"))?;
+    let mut columns = Vec::new();
+    for i in 0..archive.len() {
+        let mut entry = archive
+            .by_index(i)
+            .map_err(|e| format!("bad archive entry: {e}"))?;
+        let name = entry
+            .name()
+            .map_err(|e| format!("bad entry name: {e}"))?
+            .trim_end_matches(".npy")
+            .to_string();
+        let mut data = Vec::new();
+        entry
+            .read_to_end(&mut data)
+            .map_err(|e| format!("array `{name}`: {e}"))?;
+        let array = parse_npy(&data).map_err(|e| format!("array `{name}`: {e}"))?;
+        match array.shape.as_slice() {
+            [_] => columns.push(Column {
+                name,
+                values: array.data,
+                is_bool: array.is_bool,
+            }),
+            [n, k] => {
+                for j in 0..*k {
+                    let values = (0..*n).map(|r| array.data[r * k + j]).collect();
+                    columns.push(Column {
+                        name: format!("{name}[{j}]"),
+                        values,
+                        is_bool: array.is_bool,
+                    });
+                }
+            }
+            s => {
+                return Err(format!(
+                    "array `{name}` has shape {s:?}; expected (N,) or (N, k)"
+                ))
+            }
+        }
+    }
+    Ok(TraceData { columns })
+}
+
+struct Npy {
+    shape: Vec<usize>,
+    /// Row-major.
+    data: Vec<f64>,
+    is_bool: bool,
+}
+
+fn parse_npy(b: &[u8]) -> Result<Npy, String> {
+    if b.len() < 10 || &b[..6] != b"\x93NUMPY" {
+        return Err("not a .npy array".into());
+    }
+    let (header_len, start) = match b[6] {
+        1 => (u16::from_le_bytes([b[8], b[9]]) as usize, 10),
+        2 | 3 if b.len() >= 12 => (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, 12),
+        v => return Err(format!("unsupported .npy version {v}")),
+    };
+    let header = b.get(start..start + header_len).ok_or("truncated header")?;
+    let header = std::str::from_utf8(header).map_err(|_| "header is not text")?;
+    let field = |key: &str| -> Option<&str> {
+        let at = header.find(&format!("'{key}'"))?;
+        let rest = header[at + key.len() + 2..]
+            .trim_start()
+            .strip_prefix(':')?
+            .trim_start();
+        Some(rest)
+    };
+    let descr = field("descr")
+        .and_then(|r| r.strip_prefix('\''))
+        .and_then(|r| r.split('\'').next())
+        .ok_or("no dtype in header")?;
+    let fortran = field("fortran_order").is_some_and(|r| r.starts_with("True"));
+    let shape_text = field("shape")
+        .and_then(|r| r.strip_prefix('('))
+        .and_then(|r| r.split(')').next())
+        .ok_or("no shape in header")?;
+    let shape: Vec<usize> = shape_text
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            s.parse::<usize>()
+                .map_err(|_| format!("bad shape `({shape_text})`"))
+        })
+        .collect::<Result<_, _>>()?;
+    let count: usize = shape.iter().product();
+    let body = &b[start + header_len..];
+    let (size, is_bool): (usize, bool) = match descr {
+        "<f8" | "<i8" | "<u8" => (8, false),
+        "<f4" | "<i4" | "<u4" => (4, false),
+        "<i2" | "<u2" => (2, false),
+        "|i1" | "|u1" => (1, false),
+        "|b1" => (1, true),
+        d => {
+            return Err(format!(
+                "unsupported dtype `{d}`; use float64, float32, integers or bool"
+            ))
+        }
+    };
+    if body.len() < count * size {
+        return Err(format!(
+            "truncated data: {} bytes for {count} values",
+            body.len()
+        ));
+    }
+    let mut data: Vec<f64> = body[..count * size]
+        .chunks_exact(size)
+        .map(|c| match descr {
+            "<f8" => f64::from_le_bytes(c.try_into().unwrap_or([0; 8])),
+            "<i8" => i64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f64,
+            "<u8" => u64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f64,
+            "<f4" => f32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64,
+            "<i4" => i32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64,
+            "<u4" => u32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64,
+            "<i2" => i16::from_le_bytes(c.try_into().unwrap_or([0; 2])) as f64,
+            "<u2" => u16::from_le_bytes(c.try_into().unwrap_or([0; 2])) as f64,
+            "|i1" => c[0] as i8 as f64,
+            _ => c[0] as f64,
+        })
+        .collect();
+    if fortran && shape.len() == 2 {
+        let (n, k) = (shape[0], shape[1]);
+        let col_major = data;
+        data = (0..n * k).map(|i| col_major[(i % k) * n + i / k]).collect();
+    }
+    Ok(Npy {
+        shape,
+        data,
+        is_bool,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_with_vectors() {
+        let t = read_csv("x, v[0], v[1]\n1, 2, 3\n4,5,6\n").unwrap();
+        assert_eq!(t.column("v[1]"), Some(&[3.0, 6.0][..]));
+        let sig = t.signals();
+        assert!(sig.contains(&("v".into(), Ty::Vec(2))));
+        assert!(sig.contains(&("x".into(), Ty::Scalar)));
+        assert!(read_csv("x,y\n1\n").unwrap_err().contains("line 2"));
+        assert!(read_csv("x\nabc\n").unwrap_err().contains("`abc`"));
+    }
+
+    #[test]
+    fn npy_header() {
+        let header = "{'descr': '<f8', 'fortran_order': False, 'shape': (2, 2), }";
+        let mut b = b"\x93NUMPY\x01\x00".to_vec();
+        b.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        b.extend_from_slice(header.as_bytes());
+        for v in [1.0f64, 2.0, 3.0, 4.0] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        let a = parse_npy(&b).unwrap();
+        assert_eq!(a.shape, vec![2, 2]);
+        assert_eq!(a.data, vec![1.0, 2.0, 3.0, 4.0]);
+        assert!(parse_npy(b"garbage").is_err());
+    }
+}
