@@ -6,6 +6,7 @@ use std::collections::VecDeque;
 
 use crate::kernels::{self, Agg, MaxAgg, MinAgg};
 use crate::program::{InputKind, NodeId, Op, Program};
+use crate::vector;
 use crate::trace::Trace;
 
 /// A node's value during evaluation.
@@ -158,27 +159,32 @@ impl Evaluator {
             Op::Div(a, b) => self.map2(src(*a), src(*b), n, |x, y| x / y),
             Op::Min(args) => self.fold::<MinAgg>(args, &src, n),
             Op::Max(args) => self.fold::<MaxAgg>(args, &src, n),
-            Op::Norm(args) => {
+            Op::Norm(args) | Op::Dot(args, _) => {
                 let mut out = self.take(n);
-                out.fill(0.0);
-                for &a in args {
-                    let s = src(a);
-                    for (i, o) in out.iter_mut().enumerate() {
-                        let v = s.at(i);
-                        *o += v * v;
-                    }
-                }
-                out.iter_mut().for_each(|o| *o = o.sqrt());
-                Val::Buf(out)
-            }
-            Op::Dot(a, b) => {
-                let mut out = self.take(n);
-                out.fill(0.0);
-                for (&x, &y) in a.iter().zip(b) {
-                    let (sx, sy) = (src(x), src(y));
-                    for (i, o) in out.iter_mut().enumerate() {
-                        *o += sx.at(i) * sy.at(i);
-                    }
+                // Constants are broadcast into scratch columns.
+                let owned: Vec<Option<Vec<f64>>> = op
+                    .children()
+                    .iter()
+                    .map(|&c| match src(c) {
+                        Src::Scalar(v) => Some(vec![v; n]),
+                        Src::Slice(_) => None,
+                    })
+                    .collect();
+                let cols: Vec<&[f64]> = op
+                    .children()
+                    .iter()
+                    .zip(&owned)
+                    .map(|(&c, o)| match (o, src(c)) {
+                        (Some(v), _) => v.as_slice(),
+                        (None, Src::Slice(s)) => s,
+                        (None, Src::Scalar(_)) => unreachable!(),
+                    })
+                    .collect();
+                if matches!(op, Op::Norm(_)) {
+                    vector::norm_rows(&cols, 0..n, &mut out);
+                } else {
+                    let k = args.len();
+                    vector::dot_rows(&cols[..k], &cols[k..], 0..n, &mut out);
                 }
                 Val::Buf(out)
             }

@@ -20,6 +20,7 @@ use crate::eval::bool_value;
 use crate::kernels::{self, Agg, MaxAgg, MinAgg};
 use crate::program::{NodeId, Op, Program};
 use crate::trace::{Trace, TraceError};
+use crate::vector;
 
 const ALL: usize = usize::MAX;
 
@@ -244,32 +245,16 @@ impl Incremental {
             Op::Norm(args) => {
                 let d = args.iter().map(dc).min().unwrap_or(prev).min(prev).min(end);
                 out.resize(end, 0.0);
-                for t in d..end {
-                    out[t] = args
-                        .iter()
-                        .map(|a| left[*a as usize][t].powi(2))
-                        .sum::<f64>()
-                        .sqrt();
-                }
+                let cols: Vec<&[f64]> = args.iter().map(|a| left[*a as usize].as_slice()).collect();
+                vector::norm_rows(&cols, d..end, out);
                 d
             }
             Op::Dot(a, b) => {
-                let d = a
-                    .iter()
-                    .chain(b)
-                    .map(dc)
-                    .min()
-                    .unwrap_or(prev)
-                    .min(prev)
-                    .min(end);
+                let d = a.iter().chain(b).map(dc).min().unwrap_or(prev).min(prev).min(end);
                 out.resize(end, 0.0);
-                for t in d..end {
-                    out[t] = a
-                        .iter()
-                        .zip(b)
-                        .map(|(u, v)| left[*u as usize][t] * left[*v as usize][t])
-                        .sum();
-                }
+                let xs: Vec<&[f64]> = a.iter().map(|c| left[*c as usize].as_slice()).collect();
+                let ys: Vec<&[f64]> = b.iter().map(|c| left[*c as usize].as_slice()).collect();
+                vector::dot_rows(&xs, &ys, d..end, out);
                 d
             }
             Op::FirstTime(a) => {

@@ -18,6 +18,7 @@ pub mod kernels;
 pub mod normalize;
 pub mod program;
 pub mod trace;
+pub mod vector;
 
 pub use eval::{evaluate, Evaluator};
 pub use incremental::{prefix_robustness, Incremental, Monitor};
