@@ -1,44 +1,62 @@
 # The two commands of the README:
-#   make quickstart   bootstrap .venv, build stlc, check and explain the paper's tasks
-#   make test         everything CI runs: format, lints, Rust tests
+#   make quickstart   bootstrap .venv, build stlc and the Python module, check and explain
+#                     the paper's tasks, evaluate a trace
+#   make test         everything CI runs: format, lints, type checks, Rust and Python tests
 #
 # CARGO_TARGET_DIR may point outside the clone (CI caches it there).
 
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
+PY := $(VENV)/bin/python
 TARGET_DIR := $(or $(CARGO_TARGET_DIR),target)
 TASKS := $(wildcard tasks/*.task)
 
-.PHONY: quickstart test venv build bench fuzz
+.PHONY: quickstart test venv build develop bench fuzz
 
-$(VENV)/bin/python:
-	$(PYTHON) -m venv $(VENV)
+# The virtualenv, with every pinned Python dependency (python/requirements.txt).
+$(VENV)/.installed: python/requirements.txt
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r python/requirements.txt
+	touch $@
 
-venv: $(VENV)/bin/python
+venv: $(VENV)/.installed
 
-# Builds the release binary and puts it on the virtualenv's PATH as .venv/bin/stlc.
+# The release binary on the virtualenv's PATH as .venv/bin/stlc.
 build: venv
 	cargo build --release --locked -p stlc-compiler
 	install -m 755 $(TARGET_DIR)/release/stlc $(VENV)/bin/stlc
 
-quickstart: build
+# The Python module, installed in develop mode.
+develop: venv
+	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH \
+		$(VENV)/bin/maturin develop --release --locked -m python/Cargo.toml
+
+quickstart: build develop
 	@echo "== stlc check: the paper's tasks"
 	$(VENV)/bin/stlc check $(TASKS)
 	@echo
 	@echo "== stlc show tasks/panda_reach.task (the quick-start task)"
 	$(VENV)/bin/stlc show tasks/panda_reach.task
 	@echo
+	@echo "== stlc eval: each spec's robustness on a recorded trace"
+	$(VENV)/bin/stlc eval tasks/panda_reach.task --trace tests/fixtures/traces/reach.csv
+	@echo
+	@echo "== the same from Python"
+	$(PY) -c 'import numpy as np, stlc; d = np.array([1.0, 0.5, 0.1, 0.05]); print("rho =", stlc.robustness("eventually (d <= 0.2)", {"d": d}))'
+	@echo
 	@echo "== a mistake, as stlc check reports it"
 	-$(VENV)/bin/stlc check tests/fixtures/diagnostics/18_unknown_obs_field.task
 
-test: venv
+test: build develop
 	cargo fmt --all -- --check
 	cargo clippy --locked --workspace --all-targets -- -D warnings
 	cargo test --locked --workspace
-	cargo build --release --locked -p stlc-compiler
-	install -m 755 $(TARGET_DIR)/release/stlc $(VENV)/bin/stlc
 	$(VENV)/bin/stlc check $(TASKS)
+	$(VENV)/bin/ruff check python tests/python
+	$(VENV)/bin/ruff format --check python tests/python
+	$(VENV)/bin/mypy python/stlc tests/python --ignore-missing-imports
+	$(PY) -m pytest -q -p no:cacheprovider tests/python
 
 bench:
 	cargo bench -p stlc-compiler --bench check

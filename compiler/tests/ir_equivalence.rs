@@ -141,14 +141,14 @@ fn rho(f: &Formula, s: &Sig, t: usize, n: usize) -> f64 {
                 if t + 1 < n {
                     rho(a, s, t + 1, n)
                 } else {
-                    f64::NEG_INFINITY
+                    f64::INFINITY
                 }
             }
             TemporalOp::Prev => {
                 if t >= 1 {
                     rho(a, s, t - 1, n)
                 } else {
-                    f64::NEG_INFINITY
+                    f64::INFINITY
                 }
             }
         },

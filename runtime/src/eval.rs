@@ -6,8 +6,8 @@ use std::collections::VecDeque;
 
 use crate::kernels::{self, Agg, MaxAgg, MinAgg};
 use crate::program::{InputKind, NodeId, Op, Program};
-use crate::vector;
 use crate::trace::Trace;
+use crate::vector;
 
 /// A node's value during evaluation.
 enum Val {
@@ -22,16 +22,6 @@ enum Val {
 enum Src<'v> {
     Scalar(f64),
     Slice(&'v [f64]),
-}
-
-impl Src<'_> {
-    #[inline(always)]
-    fn at(&self, i: usize) -> f64 {
-        match self {
-            Src::Scalar(c) => *c,
-            Src::Slice(s) => s[i],
-        }
-    }
 }
 
 /// Reusable evaluation state: a buffer pool and scratch space. Keep one per thread and

@@ -250,7 +250,14 @@ impl Incremental {
                 d
             }
             Op::Dot(a, b) => {
-                let d = a.iter().chain(b).map(dc).min().unwrap_or(prev).min(prev).min(end);
+                let d = a
+                    .iter()
+                    .chain(b)
+                    .map(dc)
+                    .min()
+                    .unwrap_or(prev)
+                    .min(prev)
+                    .min(end);
                 out.resize(end, 0.0);
                 let xs: Vec<&[f64]> = a.iter().map(|c| left[*c as usize].as_slice()).collect();
                 let ys: Vec<&[f64]> = b.iter().map(|c| left[*c as usize].as_slice()).collect();

@@ -196,9 +196,10 @@ impl Lowerer<'_> {
                     TemporalOp::Eventually => (WindowOp::Eventually, window(w)),
                     TemporalOp::Historically => (WindowOp::Historically, window(w)),
                     TemporalOp::Once => (WindowOp::Once, window(w)),
-                    // One sample ahead / back; −∞ past the trace ends.
-                    TemporalOp::Next => (WindowOp::Eventually, RtWindow::new(1, Some(1))),
-                    TemporalOp::Prev => (WindowOp::Once, RtWindow::new(1, Some(1))),
+                    // One sample ahead / back. Past the trace ends the window is empty and
+                    // `always` gives +∞: a weak next, as RTAMT defines it.
+                    TemporalOp::Next => (WindowOp::Always, RtWindow::new(1, Some(1))),
+                    TemporalOp::Prev => (WindowOp::Historically, RtWindow::new(1, Some(1))),
                 };
                 self.b.window(kind, w, x)
             }
