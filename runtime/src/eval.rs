@@ -33,16 +33,29 @@ pub struct Evaluator {
 }
 
 /// Evaluates every root of `program` over `trace`: one robustness signal per root.
+///
+/// Buffers are pooled per thread, so repeated calls (one per trajectory, one per
+/// Python call) do not allocate or fault in fresh pages.
 pub fn evaluate(program: &Program, trace: &Trace<'_>) -> Vec<Vec<f64>> {
+    thread_local! {
+        static EVALUATOR: std::cell::RefCell<Evaluator> = std::cell::RefCell::new(Evaluator::default());
+    }
     let roots: Vec<NodeId> = program.roots.iter().map(|r| r.node).collect();
-    Evaluator::default().run(program, trace, &roots)
+    EVALUATOR.with(|e| match e.try_borrow_mut() {
+        Ok(mut e) => e.run(program, trace, &roots),
+        Err(_) => Evaluator::default().run(program, trace, &roots),
+    })
 }
 
 impl Evaluator {
+    /// A buffer of length n. Its contents are unspecified: every kernel writes all of
+    /// it. Reused buffers keep their pages, which matters more than anything else at
+    /// large N.
     fn take(&mut self, n: usize) -> Vec<f64> {
         let mut v = self.pool.pop().unwrap_or_default();
-        v.clear();
-        v.resize(n, 0.0);
+        if v.len() != n {
+            v.resize(n, 0.0);
+        }
         v
     }
 
@@ -66,12 +79,10 @@ impl Evaluator {
         for &w in wanted {
             needed[w as usize] = true;
         }
-        let mut last_use = vec![0usize; nodes.len()];
         for i in (0..nodes.len()).rev() {
             if needed[i] {
                 for c in nodes[i].children() {
                     needed[c as usize] = true;
-                    last_use[c as usize] = last_use[c as usize].max(i);
                 }
             }
         }
@@ -79,14 +90,59 @@ impl Evaluator {
         for &w in wanted {
             keep[w as usize] = true;
         }
+        // A predicate `a − b` read only by one future window is fused into the window's
+        // kernel instead of being written out.
+        let mut uses = vec![0u32; nodes.len()];
+        for (i, op) in nodes.iter().enumerate() {
+            if needed[i] {
+                for c in op.children() {
+                    uses[c as usize] += 1;
+                }
+            }
+        }
+        let mut fused = vec![false; nodes.len()];
+        for (i, op) in nodes.iter().enumerate() {
+            if let Op::Always(_, c) | Op::Eventually(_, c) = op {
+                let c = *c as usize;
+                if needed[i] && uses[c] == 1 && !keep[c] && matches!(nodes[c], Op::Sub(..)) {
+                    fused[c] = true;
+                }
+            }
+        }
+        // When each value is read last (a fused node's operands are read by its window).
+        let reads = |i: usize| -> Vec<NodeId> {
+            match &nodes[i] {
+                Op::Always(_, c) | Op::Eventually(_, c) if fused[*c as usize] => {
+                    nodes[*c as usize].children()
+                }
+                op => op.children(),
+            }
+        };
+        let mut last_use = vec![0usize; nodes.len()];
+        for i in 0..nodes.len() {
+            if needed[i] && !fused[i] {
+                for c in reads(i) {
+                    last_use[c as usize] = last_use[c as usize].max(i);
+                }
+            }
+        }
         let mut vals: Vec<Val> = (0..nodes.len()).map(|_| Val::Freed).collect();
         for i in 0..nodes.len() {
-            if !needed[i] {
+            if !needed[i] || fused[i] {
                 continue;
             }
-            let v = self.node(&nodes[i], &vals, trace, program, n);
+            let v = match &nodes[i] {
+                Op::Always(w, c) | Op::Eventually(w, c) if fused[*c as usize] => {
+                    let Op::Sub(a, b) = nodes[*c as usize] else {
+                        unreachable!()
+                    };
+                    let is_min = matches!(nodes[i], Op::Always(..));
+                    self.fused_window(w, is_min, a, b, &vals, trace, n)
+                }
+                op => self.node(op, &vals, trace, program, n),
+            };
             vals[i] = v;
-            for c in nodes[i].children() {
+            for c in reads(i) {
                 let c = c as usize;
                 if last_use[c] == i && !keep[c] {
                     if let Val::Buf(b) = std::mem::replace(&mut vals[c], Val::Freed) {
@@ -95,15 +151,25 @@ impl Evaluator {
                 }
             }
         }
-        wanted
-            .iter()
-            .map(|&w| match &vals[w as usize] {
+        let mut out = Vec::with_capacity(wanted.len());
+        for (k, &w) in wanted.iter().enumerate() {
+            let again = wanted[k + 1..].contains(&w);
+            out.push(match &mut vals[w as usize] {
                 Val::Const(c) => vec![*c; n],
                 Val::Input(col) => self.bool_or_real(program, trace, *col),
+                // Hand the buffer over unless the same root is asked for again.
+                Val::Buf(b) if !again => std::mem::take(b),
                 Val::Buf(b) => b.clone(),
                 Val::Freed => vec![],
-            })
-            .collect()
+            });
+        }
+        // Whatever is left goes back to the pool for the next run.
+        for v in vals {
+            if let Val::Buf(b) = v {
+                self.give(b);
+            }
+        }
+        out
     }
 
     fn bool_or_real(&self, program: &Program, trace: &Trace<'_>, col: u32) -> Vec<f64> {
@@ -189,10 +255,10 @@ impl Evaluator {
                 Src::Slice(s) => kernels::first_time(s),
             }),
             Op::Always(w, a) => self.window(src(*a), n, |x, out| {
-                kernels::future_window::<MinAgg>(x, w.lo, w.hi, out)
+                kernels::future_window::<MinAgg, _>(x, w.lo, w.hi, out)
             }),
             Op::Eventually(w, a) => self.window(src(*a), n, |x, out| {
-                kernels::future_window::<MaxAgg>(x, w.lo, w.hi, out)
+                kernels::future_window::<MaxAgg, _>(x, w.lo, w.hi, out)
             }),
             Op::Historically(w, a) => self.window(src(*a), n, |x, out| {
                 kernels::past_window::<MinAgg>(x, w.lo, w.hi, out)
@@ -224,6 +290,39 @@ impl Evaluator {
                 Val::Buf(out)
             }
         }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn fused_window(
+        &mut self,
+        w: &crate::Window,
+        is_min: bool,
+        a: NodeId,
+        b: NodeId,
+        vals: &[Val],
+        trace: &Trace<'_>,
+        n: usize,
+    ) -> Val {
+        let side = |id: NodeId| -> kernels::Side<'_> {
+            match &vals[id as usize] {
+                Val::Const(c) => kernels::Side::Scalar(*c),
+                Val::Input(col) => kernels::Side::Slice(trace.column(*col)),
+                Val::Buf(b) => kernels::Side::Slice(b),
+                Val::Freed => unreachable!("node {id} read after it was freed"),
+            }
+        };
+        let src = kernels::Diff {
+            a: side(a),
+            b: side(b),
+            len: n,
+        };
+        let mut out = self.take(n);
+        if is_min {
+            kernels::future_window::<MinAgg, _>(src, w.lo, w.hi, &mut out);
+        } else {
+            kernels::future_window::<MaxAgg, _>(src, w.lo, w.hi, &mut out);
+        }
+        Val::Buf(out)
     }
 
     fn map1(&mut self, a: Src<'_>, n: usize, f: impl Fn(f64) -> f64) -> Val {

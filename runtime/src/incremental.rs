@@ -305,14 +305,14 @@ impl Incremental {
                             self.scratch.clear();
                             self.scratch.resize(xs.len(), 0.0);
                             if is_min {
-                                kernels::future_window::<MinAgg>(
+                                kernels::future_window::<MinAgg, _>(
                                     xs,
                                     0,
                                     Some((hi - lo) as u64),
                                     &mut self.scratch,
                                 );
                             } else {
-                                kernels::future_window::<MaxAgg>(
+                                kernels::future_window::<MaxAgg, _>(
                                     xs,
                                     0,
                                     Some((hi - lo) as u64),

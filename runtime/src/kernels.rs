@@ -6,6 +6,59 @@
 
 use std::collections::VecDeque;
 
+/// Where a kernel reads its input: a buffer, or a pointwise expression over buffers
+/// (so `G[0,100](x > 0.1)` reads `x` and subtracts on the fly instead of writing
+/// `x − 0.1` to memory first).
+pub trait Source: Copy {
+    fn len(&self) -> usize;
+    fn at(&self, i: usize) -> f64;
+}
+
+impl Source for &[f64] {
+    #[inline(always)]
+    fn len(&self) -> usize {
+        <[f64]>::len(self)
+    }
+    #[inline(always)]
+    fn at(&self, i: usize) -> f64 {
+        self[i]
+    }
+}
+
+/// One side of a difference: a buffer or a constant.
+#[derive(Clone, Copy)]
+pub enum Side<'a> {
+    Slice(&'a [f64]),
+    Scalar(f64),
+}
+
+/// `a(i) − b(i)`: a predicate. At least one side is a buffer; `len` is its length.
+#[derive(Clone, Copy)]
+pub struct Diff<'a> {
+    pub a: Side<'a>,
+    pub b: Side<'a>,
+    pub len: usize,
+}
+
+impl Source for Diff<'_> {
+    #[inline(always)]
+    fn len(&self) -> usize {
+        self.len
+    }
+    #[inline(always)]
+    fn at(&self, i: usize) -> f64 {
+        let a = match self.a {
+            Side::Slice(s) => s[i],
+            Side::Scalar(c) => c,
+        };
+        let b = match self.b {
+            Side::Slice(s) => s[i],
+            Side::Scalar(c) => c,
+        };
+        a - b
+    }
+}
+
 /// A min or a max, with its identity (the value of an empty window).
 pub trait Agg {
     const ID: f64;
@@ -45,7 +98,7 @@ impl Agg for MaxAgg {
 /// block and `g` the prefix aggregate; a window starting at s covers the tail of s's
 /// block and the head of the next, so `out[s] = op(h[s], g[s + w − 1])`. Two passes: a
 /// backward one writes `h` into `out`, a forward one keeps `g` as a running value.
-pub fn sliding_forward<A: Agg>(x: &[f64], w: usize, out: &mut [f64]) {
+pub fn sliding_forward<A: Agg, S: Source>(x: S, w: usize, out: &mut [f64]) {
     let n = x.len();
     debug_assert_eq!(out.len(), n);
     if n == 0 {
@@ -53,7 +106,7 @@ pub fn sliding_forward<A: Agg>(x: &[f64], w: usize, out: &mut [f64]) {
     }
     let w = w.max(1);
     if w >= n {
-        suffix_scan::<A>(x, out);
+        suffix_scan::<A, _>(x, out);
         return;
     }
     // Backward: suffix within each block.
@@ -62,7 +115,7 @@ pub fn sliding_forward<A: Agg>(x: &[f64], w: usize, out: &mut [f64]) {
         let block_start = ((s - 1) / w) * w;
         let mut acc = A::ID;
         for i in (block_start..s).rev() {
-            acc = A::op(acc, x[i]);
+            acc = A::op(acc, x.at(i));
             out[i] = acc;
         }
         s = block_start;
@@ -75,9 +128,9 @@ pub fn sliding_forward<A: Agg>(x: &[f64], w: usize, out: &mut [f64]) {
         let e = (s + w - 1).min(n - 1);
         while j <= e {
             g = if j_in_block == 0 {
-                x[j]
+                x.at(j)
             } else {
-                A::op(g, x[j])
+                A::op(g, x.at(j))
             };
             j += 1;
             j_in_block += 1;
@@ -135,10 +188,10 @@ pub fn sliding_backward<A: Agg>(x: &[f64], w: usize, out: &mut [f64]) {
 }
 
 /// `out[s] = agg x[s ..]`.
-pub fn suffix_scan<A: Agg>(x: &[f64], out: &mut [f64]) {
+pub fn suffix_scan<A: Agg, S: Source>(x: S, out: &mut [f64]) {
     let mut acc = A::ID;
     for i in (0..x.len()).rev() {
-        acc = A::op(acc, x[i]);
+        acc = A::op(acc, x.at(i));
         out[i] = acc;
     }
 }
@@ -154,7 +207,7 @@ pub fn prefix_scan<A: Agg>(x: &[f64], out: &mut [f64]) {
 
 /// Future window `[lo, hi]` (hi = None: unbounded), clipped at the end:
 /// `out[t] = agg x[t+lo ..= min(t+hi, n−1)]`, the identity when that is empty.
-pub fn future_window<A: Agg>(x: &[f64], lo: u64, hi: Option<u64>, out: &mut [f64]) {
+pub fn future_window<A: Agg, S: Source>(x: S, lo: u64, hi: Option<u64>, out: &mut [f64]) {
     let n = x.len();
     let lo = usize::try_from(lo).unwrap_or(usize::MAX);
     if lo >= n {
@@ -167,9 +220,9 @@ pub fn future_window<A: Agg>(x: &[f64], lo: u64, hi: Option<u64>, out: &mut [f64
                 .unwrap_or(usize::MAX)
                 .saturating_sub(lo)
                 .saturating_add(1);
-            sliding_forward::<A>(x, w, out);
+            sliding_forward::<A, _>(x, w, out);
         }
-        None => suffix_scan::<A>(x, out),
+        None => suffix_scan::<A, _>(x, out),
     }
     if lo > 0 {
         out.copy_within(lo.., 0);
@@ -400,9 +453,9 @@ mod tests {
             let n = x.len();
             let hi_i = hi.map_or(n as i64 + 100, |h| h as i64);
             let mut out = vec![0.0; n];
-            future_window::<MinAgg>(&x, lo, hi, &mut out);
+            future_window::<MinAgg, _>(x.as_slice(), lo, hi, &mut out);
             for t in 0..n { prop_assert_eq!(out[t], naive_window(&x, t, lo as i64, hi_i, false, true), "F min t={}", t); }
-            future_window::<MaxAgg>(&x, lo, hi, &mut out);
+            future_window::<MaxAgg, _>(x.as_slice(), lo, hi, &mut out);
             for t in 0..n { prop_assert_eq!(out[t], naive_window(&x, t, lo as i64, hi_i, false, false)); }
             past_window::<MinAgg>(&x, lo, hi, &mut out);
             for t in 0..n { prop_assert_eq!(out[t], naive_window(&x, t, lo as i64, hi_i, true, true), "P min t={}", t); }
