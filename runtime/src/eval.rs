@@ -2,8 +2,6 @@
 //! over reused buffers. Constants and inputs are never materialised unless a kernel
 //! needs a buffer.
 
-use std::collections::VecDeque;
-
 use crate::kernels::{self, Agg, MaxAgg, MinAgg};
 use crate::program::{InputKind, NodeId, Op, Program};
 use crate::trace::Trace;
@@ -29,7 +27,7 @@ enum Src<'v> {
 #[derive(Default)]
 pub struct Evaluator {
     pool: Vec<Vec<f64>>,
-    deque: VecDeque<(usize, f64)>,
+    until_scratch: Vec<f64>,
 }
 
 /// Evaluates every root of `program` over `trace`: one robustness signal per root.
@@ -283,9 +281,9 @@ impl Evaluator {
                 out.clear();
                 out.resize(n, 0.0);
                 if is_until {
-                    kernels::until(pa, pb, *hi, &mut out, &mut self.deque);
+                    kernels::until(pa, pb, *hi, &mut out, &mut self.until_scratch);
                 } else {
-                    kernels::since(pa, pb, *hi, &mut out, &mut self.deque);
+                    kernels::since(pa, pb, *hi, &mut out, &mut self.until_scratch);
                 }
                 Val::Buf(out)
             }
@@ -311,16 +309,24 @@ impl Evaluator {
                 Val::Freed => unreachable!("node {id} read after it was freed"),
             }
         };
-        let src = kernels::Diff {
-            a: side(a),
-            b: side(b),
-            len: n,
-        };
         let mut out = self.take(n);
-        if is_min {
-            kernels::future_window::<MinAgg, _>(src, w.lo, w.hi, &mut out);
-        } else {
-            kernels::future_window::<MaxAgg, _>(src, w.lo, w.hi, &mut out);
+        // One kernel instance per shape of the predicate, so the inner loops do not
+        // branch on it.
+        macro_rules! run {
+            ($src:expr) => {
+                if is_min {
+                    kernels::future_window::<MinAgg, _>($src, w.lo, w.hi, &mut out)
+                } else {
+                    kernels::future_window::<MaxAgg, _>($src, w.lo, w.hi, &mut out)
+                }
+            };
+        }
+        use kernels::{FnSource, Side};
+        match (side(a), side(b)) {
+            (Side::Slice(x), Side::Scalar(c)) => run!(FnSource(|i| x[i] - c, n)),
+            (Side::Scalar(c), Side::Slice(x)) => run!(FnSource(|i| c - x[i], n)),
+            (Side::Slice(x), Side::Slice(y)) => run!(FnSource(|i| x[i] - y[i], n)),
+            (Side::Scalar(c), Side::Scalar(d)) => run!(FnSource(|_| c - d, n)),
         }
         Val::Buf(out)
     }

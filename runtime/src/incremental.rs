@@ -14,8 +14,6 @@
 //! a few times keep running aggregates over the part of the child that has settled, so
 //! `eventually φ` costs O(1) per sample instead of O(t).
 
-use std::collections::VecDeque;
-
 use crate::eval::bool_value;
 use crate::kernels::{self, Agg, MaxAgg, MinAgg};
 use crate::program::{NodeId, Op, Program};
@@ -49,7 +47,7 @@ pub struct Incremental {
     first: Vec<f64>,
     len: usize,
     scratch: Vec<f64>,
-    deque: VecDeque<(usize, f64)>,
+    until_scratch: Vec<f64>,
 }
 
 impl Incremental {
@@ -94,7 +92,7 @@ impl Incremental {
             program,
             len: 0,
             scratch: Vec::new(),
-            deque: VecDeque::new(),
+            until_scratch: Vec::new(),
         }
     }
 
@@ -134,7 +132,7 @@ impl Incremental {
                     found: col.len(),
                 });
             }
-            if let Some(k) = col.iter().position(|v| !v.is_finite()) {
+            if let Some(k) = crate::trace::first_non_finite(col) {
                 if input.kind == crate::InputKind::Real || col[k].is_nan() {
                     return Err(TraceError::NotFinite {
                         signal: input.name.clone(),
@@ -417,7 +415,7 @@ impl Incremental {
                                 &y[d..slice_end],
                                 Some(hi as u64),
                                 &mut self.scratch,
-                                &mut self.deque,
+                                &mut self.until_scratch,
                             );
                             out[d..end].copy_from_slice(&self.scratch[..end - d]);
                         }
@@ -456,7 +454,7 @@ impl Incremental {
                                 &y[base..end],
                                 Some(hi as u64),
                                 &mut self.scratch,
-                                &mut self.deque,
+                                &mut self.until_scratch,
                             );
                             out[d..end].copy_from_slice(&self.scratch[d - base..]);
                         }

@@ -4,14 +4,15 @@
 //! Inputs never contain NaN (the evaluators reject them), so `min`/`max` are plain
 //! comparisons; ±∞ are ordinary values.
 
-use std::collections::VecDeque;
-
 /// Where a kernel reads its input: a buffer, or a pointwise expression over buffers
 /// (so `G[0,100](x > 0.1)` reads `x` and subtracts on the fly instead of writing
 /// `x − 0.1` to memory first).
 pub trait Source: Copy {
     fn len(&self) -> usize;
     fn at(&self, i: usize) -> f64;
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 }
 
 impl Source for &[f64] {
@@ -25,38 +26,45 @@ impl Source for &[f64] {
     }
 }
 
-/// One side of a difference: a buffer or a constant.
+/// A source computed by a closure; the closure is monomorphised into the kernel.
 #[derive(Clone, Copy)]
-pub enum Side<'a> {
-    Slice(&'a [f64]),
-    Scalar(f64),
+pub struct FnSource<F: Fn(usize) -> f64 + Copy>(pub F, pub usize);
+
+impl<F: Fn(usize) -> f64 + Copy> Source for FnSource<F> {
+    #[inline(always)]
+    fn len(&self) -> usize {
+        self.1
+    }
+    #[inline(always)]
+    fn at(&self, i: usize) -> f64 {
+        (self.0)(i)
+    }
 }
 
-/// `a(i) − b(i)`: a predicate. At least one side is a buffer; `len` is its length.
+/// `inner` seen from `start` on, for `len` samples.
 #[derive(Clone, Copy)]
-pub struct Diff<'a> {
-    pub a: Side<'a>,
-    pub b: Side<'a>,
-    pub len: usize,
+struct Offset<S: Source> {
+    inner: S,
+    start: usize,
+    len: usize,
 }
 
-impl Source for Diff<'_> {
+impl<S: Source> Source for Offset<S> {
     #[inline(always)]
     fn len(&self) -> usize {
         self.len
     }
     #[inline(always)]
     fn at(&self, i: usize) -> f64 {
-        let a = match self.a {
-            Side::Slice(s) => s[i],
-            Side::Scalar(c) => c,
-        };
-        let b = match self.b {
-            Side::Slice(s) => s[i],
-            Side::Scalar(c) => c,
-        };
-        a - b
+        self.inner.at(self.start + i)
     }
+}
+
+/// One side of a difference: a buffer or a constant.
+#[derive(Clone, Copy)]
+pub enum Side<'a> {
+    Slice(&'a [f64]),
+    Scalar(f64),
 }
 
 /// A min or a max, with its identity (the value of an empty window).
@@ -109,6 +117,37 @@ pub fn sliding_forward<A: Agg, S: Source>(x: S, w: usize, out: &mut [f64]) {
         suffix_scan::<A, _>(x, out);
         return;
     }
+    // Cache blocking: the outputs of a tile of T samples read T + w − 1 inputs, so run
+    // the two passes tile by tile in a scratch buffer that stays in cache. Memory then
+    // sees one read of the input and one write of the output instead of two of each.
+    const TILE: usize = 4096;
+    if n > 2 * TILE && w <= TILE {
+        let mut scratch = vec![0.0; TILE + w - 1];
+        let mut s0 = 0;
+        while s0 < n {
+            let len = (TILE + w - 1).min(n - s0);
+            let tile = Offset {
+                inner: x,
+                start: s0,
+                len,
+            };
+            sliding_forward_untiled::<A, _>(tile, w, &mut scratch[..len]);
+            let take = TILE.min(n - s0);
+            out[s0..s0 + take].copy_from_slice(&scratch[..take]);
+            s0 += take;
+        }
+        return;
+    }
+    sliding_forward_untiled::<A, _>(x, w, out);
+}
+
+/// [`sliding_forward`] in one piece, for 1 ≤ w < n.
+fn sliding_forward_untiled<A: Agg, S: Source>(x: S, w: usize, out: &mut [f64]) {
+    let n = x.len();
+    if w >= n {
+        suffix_scan::<A, _>(x, out);
+        return;
+    }
     // Backward: suffix within each block.
     let mut s = n;
     while s > 0 {
@@ -120,27 +159,23 @@ pub fn sliding_forward<A: Agg, S: Source>(x: S, w: usize, out: &mut [f64]) {
         }
         s = block_start;
     }
-    // Forward: combine with the running prefix of the block holding e = s + w − 1.
-    let mut g = A::ID;
-    let mut j = 0usize; // next index to absorb into g
-    let mut j_in_block = 0usize; // j's offset in its block
-    for s in 0..n {
-        let e = (s + w - 1).min(n - 1);
-        while j <= e {
-            g = if j_in_block == 0 {
-                x.at(j)
-            } else {
-                A::op(g, x.at(j))
-            };
-            j += 1;
-            j_in_block += 1;
-            if j_in_block == w {
-                j_in_block = 0;
+    // Forward, block by block: the window of s = b + k (0 < k < w) ends at
+    // e = b + w + k − 1, inside the next block, whose prefix aggregate `g` grows by one
+    // sample per step. No division in the loop: it is the hot path of every window.
+    let mut b = 0;
+    while b < n {
+        let next = b + w;
+        if next < n {
+            let mut g = A::ID;
+            for k in 1..w.min(n - b) {
+                let e = next + k - 1;
+                if e < n {
+                    g = A::op(g, x.at(e));
+                }
+                out[b + k] = A::op(out[b + k], g);
             }
         }
-        if e / w != s / w {
-            out[s] = A::op(out[s], g);
-        }
+        b = next;
     }
 }
 
@@ -167,23 +202,20 @@ pub fn sliding_backward<A: Agg>(x: &[f64], w: usize, out: &mut [f64]) {
         }
         i = end;
     }
-    // Backward: combine with the running suffix of the block holding b = t − w + 1.
-    let last_block = (n - 1) / w;
-    let mut h = A::ID;
-    let mut j = n; // h covers x[j .. end of j's block]
-    for t in (0..n).rev() {
-        let b = t.saturating_sub(w - 1);
-        while j > b {
-            j -= 1;
-            h = if (j + 1).is_multiple_of(w) || (j / w == last_block && j == n - 1) {
-                x[j]
-            } else {
-                A::op(h, x[j])
-            };
+    // Backward, block by block: the window of t = b + w − 1 − k (0 < k < w, b a block
+    // start) begins at t − w + 1 = b − k, inside the previous block, whose suffix
+    // aggregate `h` grows by one sample per step.
+    let mut b = w;
+    while b < n {
+        let mut h = A::ID;
+        for k in 1..w {
+            let t = b + w - 1 - k;
+            h = A::op(h, x[b - k]);
+            if t < n {
+                out[t] = A::op(out[t], h);
+            }
         }
-        if b / w != t / w {
-            out[t] = A::op(out[t], h);
-        }
+        b += w;
     }
 }
 
@@ -259,62 +291,26 @@ pub fn past_window<A: Agg>(x: &[f64], lo: u64, hi: Option<u64>, out: &mut [f64])
 /// `out[s] = max_{t' ∈ [s, s+hi]} min(ψ(t'), min_{t'' ∈ [s, t')} φ(t''))`.
 ///
 /// Unbounded: the backward recurrence `U(s) = max(ψ(s), min(φ(s), U(s+1)))`.
-/// Bounded: a monotone deque of candidates t' (newest at the front), holding their exact
-/// current values. Going from s+1 to s, every candidate is clipped by φ(s); those at or
-/// above φ(s) all become φ(s), so only the newest of them survives. A candidate is
-/// dominated when a newer one (which expires later) is at least as large, so values
-/// increase towards the back, and the back is the maximum. Every candidate is pushed at
-/// most twice: O(N).
-pub fn until(
-    phi: &[f64],
-    psi: &[f64],
-    hi: Option<u64>,
-    out: &mut [f64],
-    deque: &mut VecDeque<(usize, f64)>,
-) {
+/// Bounded: `φ U[0,w] ψ = min(φ U ψ, F[0,w] ψ)`, exact for min/max robustness. Proof:
+/// both sides bound the left one from above. If the best t' of the unbounded until lies
+/// in the window, the two untils are equal. Otherwise that value is at most the minimum
+/// of φ over the whole window, so with t₁ the best ψ of the window,
+/// `min(U, ψ(t₁)) ≤ min(min φ[s, t₁), ψ(t₁)) ≤ left side`. Three branch-free passes,
+/// whatever w: O(N).
+pub fn until(phi: &[f64], psi: &[f64], hi: Option<u64>, out: &mut [f64], scratch: &mut Vec<f64>) {
     let n = phi.len();
-    match hi {
-        None => {
-            let mut u = f64::NEG_INFINITY;
-            for s in (0..n).rev() {
-                u = MaxAgg::op(psi[s], MinAgg::op(phi[s], u));
-                out[s] = u;
-            }
-        }
-        Some(w) => {
-            let w = usize::try_from(w).unwrap_or(usize::MAX);
-            deque.clear();
-            for s in (0..n).rev() {
-                let c = phi[s];
-                let mut merged = None;
-                while let Some(&(t, v)) = deque.back() {
-                    if v >= c {
-                        merged = Some(t);
-                        deque.pop_back();
-                    } else {
-                        break;
-                    }
-                }
-                if let Some(t) = merged {
-                    deque.push_back((t, c));
-                }
-                let v = psi[s];
-                while let Some(&(_, fv)) = deque.front() {
-                    if fv <= v {
-                        deque.pop_front();
-                    } else {
-                        break;
-                    }
-                }
-                deque.push_front((s, v));
-                while let Some(&(t, _)) = deque.back() {
-                    if t - s > w {
-                        deque.pop_back();
-                    } else {
-                        break;
-                    }
-                }
-                out[s] = deque.back().map_or(f64::NEG_INFINITY, |&(_, v)| v);
+    let mut u = f64::NEG_INFINITY;
+    for s in (0..n).rev() {
+        u = MaxAgg::op(psi[s], MinAgg::op(phi[s], u));
+        out[s] = u;
+    }
+    if let Some(w) = hi {
+        if (w as u128) + 1 < n as u128 {
+            scratch.clear();
+            scratch.resize(n, 0.0);
+            future_window::<MaxAgg, _>(psi, 0, Some(w), scratch);
+            for (o, &f) in out.iter_mut().zip(scratch.iter()) {
+                *o = MinAgg::op(*o, f);
             }
         }
     }
@@ -322,57 +318,21 @@ pub fn until(
 
 /// Strict since with window `[0, hi]`:
 /// `out[s] = max_{t' ∈ [s−hi, s]} min(ψ(t'), min_{t'' ∈ (t', s]} φ(t''))`; the mirror
-/// of [`until`], computed in the forward direction.
-pub fn since(
-    phi: &[f64],
-    psi: &[f64],
-    hi: Option<u64>,
-    out: &mut [f64],
-    deque: &mut VecDeque<(usize, f64)>,
-) {
+/// of [`until`]: `φ S[0,w] ψ = min(φ S ψ, O[0,w] ψ)`.
+pub fn since(phi: &[f64], psi: &[f64], hi: Option<u64>, out: &mut [f64], scratch: &mut Vec<f64>) {
     let n = phi.len();
-    match hi {
-        None => {
-            let mut u = f64::NEG_INFINITY;
-            for s in 0..n {
-                u = MaxAgg::op(psi[s], MinAgg::op(phi[s], u));
-                out[s] = u;
-            }
-        }
-        Some(w) => {
-            let w = usize::try_from(w).unwrap_or(usize::MAX);
-            deque.clear();
-            for s in 0..n {
-                let c = phi[s];
-                let mut merged = None;
-                while let Some(&(t, v)) = deque.back() {
-                    if v >= c {
-                        merged = Some(t);
-                        deque.pop_back();
-                    } else {
-                        break;
-                    }
-                }
-                if let Some(t) = merged {
-                    deque.push_back((t, c));
-                }
-                let v = psi[s];
-                while let Some(&(_, fv)) = deque.front() {
-                    if fv <= v {
-                        deque.pop_front();
-                    } else {
-                        break;
-                    }
-                }
-                deque.push_front((s, v));
-                while let Some(&(t, _)) = deque.back() {
-                    if s - t > w {
-                        deque.pop_back();
-                    } else {
-                        break;
-                    }
-                }
-                out[s] = deque.back().map_or(f64::NEG_INFINITY, |&(_, v)| v);
+    let mut u = f64::NEG_INFINITY;
+    for s in 0..n {
+        u = MaxAgg::op(psi[s], MinAgg::op(phi[s], u));
+        out[s] = u;
+    }
+    if let Some(w) = hi {
+        if (w as u128) + 1 < n as u128 {
+            scratch.clear();
+            scratch.resize(n, 0.0);
+            past_window::<MaxAgg>(psi, 0, Some(w), scratch);
+            for (o, &f) in out.iter_mut().zip(scratch.iter()) {
+                *o = MinAgg::op(*o, f);
             }
         }
     }
@@ -434,6 +394,38 @@ mod tests {
         best
     }
 
+    #[test]
+    fn tiled_windows_equal_untiled() {
+        // Long enough for the cache-blocked path; the untiled path is checked against
+        // the naive window by the property test below.
+        let mut seed = 12345u64;
+        let x: Vec<f64> = (0..30_011)
+            .map(|_| {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (seed >> 33) as f64 / 1e9 - 2.0
+            })
+            .collect();
+        for w in [1, 2, 7, 100, 4095, 4096, 4097, 9000] {
+            let mut tiled = vec![0.0; x.len()];
+            let mut plain = vec![0.0; x.len()];
+            sliding_forward::<MinAgg, _>(x.as_slice(), w, &mut tiled);
+            sliding_forward_untiled::<MinAgg, _>(x.as_slice(), w, &mut plain);
+            assert_eq!(tiled, plain, "min w={w}");
+            sliding_forward::<MaxAgg, _>(x.as_slice(), w, &mut tiled);
+            sliding_forward_untiled::<MaxAgg, _>(x.as_slice(), w, &mut plain);
+            assert_eq!(tiled, plain, "max w={w}");
+        }
+        for w in [1, 3, 50] {
+            let mut out = vec![0.0; x.len()];
+            sliding_forward::<MinAgg, _>(x.as_slice(), w, &mut out);
+            for t in (0..x.len()).step_by(97) {
+                assert_eq!(out[t], naive_window(&x, t, 0, w as i64 - 1, false, true));
+            }
+        }
+    }
+
     fn signal() -> impl Strategy<Value = Vec<f64>> {
         proptest::collection::vec(
             prop_oneof![
@@ -470,7 +462,7 @@ mod tests {
             let hi = if unbounded { None } else { Some(w as u64) };
             let hw = if unbounded { n + 5 } else { w };
             let mut out = vec![0.0; n];
-            let mut dq = VecDeque::new();
+            let mut dq: Vec<f64> = Vec::new();
             until(&phi, &psi, hi, &mut out, &mut dq);
             for t in 0..n { prop_assert_eq!(out[t], naive_until(&phi, &psi, hw, t), "until t={}", t); }
             since(&phi, &psi, hi, &mut out, &mut dq);

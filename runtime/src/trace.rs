@@ -71,6 +71,20 @@ impl fmt::Display for TraceError {
 
 impl std::error::Error for TraceError {}
 
+/// The index of the first NaN or ±∞.
+pub fn first_non_finite(col: &[f64]) -> Option<usize> {
+    const BLOCK: usize = 256;
+    for (b, chunk) in col.chunks(BLOCK).enumerate() {
+        if !chunk.iter().fold(true, |ok, v| ok & v.is_finite()) {
+            return chunk
+                .iter()
+                .position(|v| !v.is_finite())
+                .map(|i| b * BLOCK + i);
+        }
+    }
+    None
+}
+
 impl<'a> Trace<'a> {
     /// Columns in the order of `program.inputs`.
     pub fn new(program: &Program, columns: Vec<&'a [f64]>) -> Result<Trace<'a>, TraceError> {
@@ -89,8 +103,10 @@ impl<'a> Trace<'a> {
                     found: col.len(),
                 });
             }
-            // Booleans may be given as 0/1; they must still be numbers.
-            if let Some(index) = col.iter().position(|v| !v.is_finite()) {
+            // Booleans may be given as 0/1; they must still be numbers. The check runs in
+            // blocks without an early exit so it vectorises; only a failing block is
+            // searched for the index.
+            if let Some(index) = first_non_finite(col) {
                 if input.kind == InputKind::Real || col[index].is_nan() {
                     return Err(TraceError::NotFinite {
                         signal: input.name.clone(),
