@@ -12,7 +12,7 @@ PY := $(VENV)/bin/python
 TARGET_DIR := $(or $(CARGO_TARGET_DIR),target)
 TASKS := $(wildcard tasks/*.task)
 
-.PHONY: quickstart test venv build develop bench fuzz
+.PHONY: quickstart test venv build develop bench bench-robustness fuzz
 
 # The virtualenv, with every pinned Python dependency (python/requirements.txt).
 $(VENV)/.installed: python/requirements.txt
@@ -60,6 +60,10 @@ test: build develop
 
 bench:
 	cargo bench -p stlc-compiler --bench check
+
+# stlc vs sentil vs RTAMT, one core; 3-6 minutes. Writes docs/performance.{json,png}.
+bench-robustness: develop
+	$(PY) benches/robustness.py
 
 # Needs nightly and cargo-fuzz; not part of CI.
 fuzz:
