@@ -98,23 +98,50 @@ impl Evaluator {
                 }
             }
         }
+        // Likewise a bounded future window read only by another one is computed inside
+        // the outer window's tiles (`F[0,50] G[0,20] (x < y)` becomes one kernel).
         let mut fused = vec![false; nodes.len()];
+        let bounded =
+            |op: &Op| matches!(op, Op::Always(w, _) | Op::Eventually(w, _) if w.hi.is_some());
         for (i, op) in nodes.iter().enumerate() {
             if let Op::Always(_, c) | Op::Eventually(_, c) = op {
                 let c = *c as usize;
-                if needed[i] && uses[c] == 1 && !keep[c] && matches!(nodes[c], Op::Sub(..)) {
+                let single = needed[i] && uses[c] == 1 && !keep[c];
+                if single && matches!(nodes[c], Op::Sub(..)) {
                     fused[c] = true;
+                }
+                // One level only: an inner window that already absorbed a window of its
+                // own stays a separate node.
+                let (Op::Always(_, d) | Op::Eventually(_, d)) = nodes[c] else {
+                    continue;
+                };
+                let d = d as usize;
+                let inner_absorbed = fused[d] && bounded(&nodes[d]);
+                if single && bounded(op) && bounded(&nodes[c]) && !inner_absorbed {
+                    fused[c] = true;
+                    // The inner window's own predicate is fused into it.
+                    if uses[d] == 1 && !keep[d] && matches!(nodes[d], Op::Sub(..)) {
+                        fused[d] = true;
+                    }
                 }
             }
         }
-        // When each value is read last (a fused node's operands are read by its window).
-        let reads = |i: usize| -> Vec<NodeId> {
-            match &nodes[i] {
-                Op::Always(_, c) | Op::Eventually(_, c) if fused[*c as usize] => {
-                    nodes[*c as usize].children()
+        // When each value is read last (a fused node's operands are read by the node that
+        // absorbed it).
+        let expand = |id: NodeId| -> Vec<NodeId> {
+            let mut out = Vec::new();
+            let mut stack = vec![id];
+            while let Some(x) = stack.pop() {
+                if fused[x as usize] {
+                    stack.extend(nodes[x as usize].children());
+                } else {
+                    out.push(x);
                 }
-                op => op.children(),
             }
+            out
+        };
+        let reads = |i: usize| -> Vec<NodeId> {
+            nodes[i].children().into_iter().flat_map(expand).collect()
         };
         let mut last_use = vec![0usize; nodes.len()];
         for i in 0..nodes.len() {
@@ -131,11 +158,30 @@ impl Evaluator {
             }
             let v = match &nodes[i] {
                 Op::Always(w, c) | Op::Eventually(w, c) if fused[*c as usize] => {
-                    let Op::Sub(a, b) = nodes[*c as usize] else {
-                        unreachable!()
-                    };
                     let is_min = matches!(nodes[i], Op::Always(..));
-                    self.fused_window(w, is_min, a, b, &vals, trace, n)
+                    match &nodes[*c as usize] {
+                        Op::Sub(a, b) => {
+                            self.fused_window(w, is_min, None, (*a, *b), &vals, trace, n)
+                        }
+                        Op::Always(w2, d) | Op::Eventually(w2, d) => {
+                            let inner_min = matches!(nodes[*c as usize], Op::Always(..));
+                            let pred = match nodes[*d as usize] {
+                                Op::Sub(a, b) if fused[*d as usize] => (a, b),
+                                // A plain operand: read it as `d − 0`.
+                                _ => (*d, NodeId::MAX),
+                            };
+                            self.fused_window(
+                                w,
+                                is_min,
+                                Some((inner_min, *w2)),
+                                pred,
+                                &vals,
+                                trace,
+                                n,
+                            )
+                        }
+                        _ => unreachable!("only predicates and windows are fused"),
+                    }
                 }
                 op => self.node(op, &vals, trace, program, n),
             };
@@ -290,18 +336,23 @@ impl Evaluator {
         }
     }
 
+    /// A future window over `a − b` (`b = NodeId::MAX`: over `a`), optionally over an
+    /// inner bounded window first, in one kernel.
     #[allow(clippy::too_many_arguments)]
     fn fused_window(
         &mut self,
         w: &crate::Window,
         is_min: bool,
-        a: NodeId,
-        b: NodeId,
+        inner: Option<(bool, crate::Window)>,
+        (a, b): (NodeId, NodeId),
         vals: &[Val],
         trace: &Trace<'_>,
         n: usize,
     ) -> Val {
         let side = |id: NodeId| -> kernels::Side<'_> {
+            if id == NodeId::MAX {
+                return kernels::Side::Scalar(0.0);
+            }
             match &vals[id as usize] {
                 Val::Const(c) => kernels::Side::Scalar(*c),
                 Val::Input(col) => kernels::Side::Slice(trace.column(*col)),
@@ -312,12 +363,31 @@ impl Evaluator {
         let mut out = self.take(n);
         // One kernel instance per shape of the predicate, so the inner loops do not
         // branch on it.
+        let outer = (w.lo, w.hi.unwrap_or(u64::MAX));
         macro_rules! run {
             ($src:expr) => {
-                if is_min {
-                    kernels::future_window::<MinAgg, _>($src, w.lo, w.hi, &mut out)
-                } else {
-                    kernels::future_window::<MaxAgg, _>($src, w.lo, w.hi, &mut out)
+                match (inner, is_min) {
+                    (None, true) => kernels::future_window::<MinAgg, _>($src, w.lo, w.hi, &mut out),
+                    (None, false) => {
+                        kernels::future_window::<MaxAgg, _>($src, w.lo, w.hi, &mut out)
+                    }
+                    (Some((im, iw)), om) => {
+                        let iw = (iw.lo, iw.hi.unwrap_or(u64::MAX));
+                        match (im, om) {
+                            (true, true) => kernels::chained_future::<MinAgg, MinAgg, _>(
+                                $src, iw, outer, &mut out,
+                            ),
+                            (true, false) => kernels::chained_future::<MinAgg, MaxAgg, _>(
+                                $src, iw, outer, &mut out,
+                            ),
+                            (false, true) => kernels::chained_future::<MaxAgg, MinAgg, _>(
+                                $src, iw, outer, &mut out,
+                            ),
+                            (false, false) => kernels::chained_future::<MaxAgg, MaxAgg, _>(
+                                $src, iw, outer, &mut out,
+                            ),
+                        }
+                    }
                 }
             };
         }

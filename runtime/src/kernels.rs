@@ -262,6 +262,47 @@ pub fn future_window<A: Agg, S: Source>(x: S, lo: u64, hi: Option<u64>, out: &mu
     }
 }
 
+/// `out = outer(inner(x))` for two bounded future windows (`G[a,b] F[c,d] φ` and the
+/// like), tile by tile: the inner window's values for a tile and the lookahead the outer
+/// one needs stay in cache, so memory sees one read of x and one write of out.
+pub fn chained_future<A2: Agg, A1: Agg, S: Source>(
+    x: S,
+    inner: (u64, u64),
+    outer: (u64, u64),
+    out: &mut [f64],
+) {
+    const TILE: usize = 4096;
+    let n = x.len();
+    let (lo2, hi2) = inner;
+    let (lo1, hi1) = outer;
+    let reach = usize::try_from(hi1.saturating_add(hi2)).unwrap_or(usize::MAX);
+    if reach > TILE || n <= 2 * TILE {
+        let mut tmp = vec![0.0; n];
+        future_window::<A2, _>(x, lo2, Some(hi2), &mut tmp);
+        future_window::<A1, _>(tmp.as_slice(), lo1, Some(hi1), out);
+        return;
+    }
+    let cap = TILE + reach + 1;
+    let mut mid = vec![0.0; cap];
+    let mut top = vec![0.0; cap];
+    let mut s0 = 0;
+    while s0 < n {
+        // Outputs [s0, s0 + TILE) read inner values up to s0 + TILE + hi1, which read x up
+        // to s0 + TILE + hi1 + hi2: inside the tile, so only the true end clips.
+        let len = cap.min(n - s0);
+        let tile = Offset {
+            inner: x,
+            start: s0,
+            len,
+        };
+        future_window::<A2, _>(tile, lo2, Some(hi2), &mut mid[..len]);
+        future_window::<A1, _>(&mid[..len], lo1, Some(hi1), &mut top[..len]);
+        let take = TILE.min(n - s0);
+        out[s0..s0 + take].copy_from_slice(&top[..take]);
+        s0 += take;
+    }
+}
+
 /// Past window `[lo, hi]`, clipped at the start:
 /// `out[t] = agg x[max(0, t−hi) ..= t−lo]`, the identity when that is empty.
 pub fn past_window<A: Agg>(x: &[f64], lo: u64, hi: Option<u64>, out: &mut [f64]) {
@@ -423,6 +464,33 @@ mod tests {
             for t in (0..x.len()).step_by(97) {
                 assert_eq!(out[t], naive_window(&x, t, 0, w as i64 - 1, false, true));
             }
+        }
+    }
+
+    #[test]
+    fn chained_windows_equal_two_passes() {
+        let mut seed = 99u64;
+        let x: Vec<f64> = (0..20_003)
+            .map(|_| {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (seed >> 33) as f64 / 1e9 - 2.0
+            })
+            .collect();
+        for (inner, outer) in [
+            ((0, 20), (0, 50)),
+            ((3, 9), (2, 2)),
+            ((0, 0), (5, 4000)),
+            ((7, 3000), (0, 1500)),
+        ] {
+            let mut tmp = vec![0.0; x.len()];
+            let mut two = vec![0.0; x.len()];
+            future_window::<MinAgg, _>(x.as_slice(), inner.0, Some(inner.1), &mut tmp);
+            future_window::<MaxAgg, _>(tmp.as_slice(), outer.0, Some(outer.1), &mut two);
+            let mut one = vec![0.0; x.len()];
+            chained_future::<MinAgg, MaxAgg, _>(x.as_slice(), inner, outer, &mut one);
+            assert_eq!(one, two, "{inner:?} {outer:?}");
         }
     }
 
