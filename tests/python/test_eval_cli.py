@@ -34,8 +34,8 @@ def test_npz_formula(tmp_path: Path, save) -> None:
     doc = json.loads(out.stdout)
     expected = stlc.robustness_signal(formula, {"x": x, "v": v, "b": b})
 
-    def num(s: object) -> float:
-        return float(s) if not isinstance(s, str) else float(s.replace("inf", "Infinity"))
+    def num(s: float | str) -> float:
+        return float(s.replace("inf", "Infinity")) if isinstance(s, str) else float(s)
 
     got = np.array([num(s) for s in doc["signal"]])
     np.testing.assert_array_equal(got, expected)
