@@ -54,6 +54,20 @@ enum Command {
     /// Explain a diagnostic code (`stlc explain E0023`), list all codes, or list the
     /// built-in environments (`stlc explain envs`).
     Explain { code: Option<String> },
+    /// Run the language server on stdin/stdout (for editors).
+    Lsp {
+        /// Accepted for editor clients that pass it; stdio is the only transport.
+        #[arg(long)]
+        stdio: bool,
+    },
+    /// Format task files in place (`-` formats stdin to stdout).
+    Fmt {
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Change nothing; exit 1 if a file would be reformatted.
+        #[arg(long)]
+        check: bool,
+    },
 }
 
 const EXIT_CLEAN: u8 = 0;
@@ -70,6 +84,8 @@ fn main() -> ExitCode {
         } => check(&files, format, color),
         Command::Show { file, format } => show_task(&file, format),
         Command::Explain { code } => explain(code.as_deref()),
+        Command::Lsp { stdio: _ } => stlc_compiler::lsp::run_stdio(),
+        Command::Fmt { files, check } => fmt(&files, check),
     })
 }
 
@@ -220,4 +236,98 @@ fn explain(code: Option<&str>) -> u8 {
             }
         },
     }
+}
+
+/// `stlc fmt`: 0 when every file is (or already was) formatted, 1 when a file has
+/// syntax errors or (with `--check`) would change, 2 when a file cannot be read or
+/// written.
+fn fmt(files: &[PathBuf], check: bool) -> u8 {
+    use stlc_compiler::format::format_source;
+    let mut code = EXIT_CLEAN;
+    let mut worst = |c: u8| code = code.max(c);
+    for path in files {
+        if path.as_os_str() == "-" {
+            let mut src = String::new();
+            if let Err(e) = std::io::Read::read_to_string(&mut std::io::stdin(), &mut src) {
+                eprintln!("error: cannot read stdin: {e}");
+                worst(EXIT_USAGE);
+                continue;
+            }
+            match format_source(&src) {
+                Ok(out) => {
+                    if check && out != src {
+                        eprintln!("<stdin>: would be reformatted");
+                        worst(EXIT_ERRORS);
+                    } else if !check {
+                        print!("{out}");
+                    }
+                }
+                Err(e) => {
+                    if !check {
+                        print!("{src}");
+                    }
+                    eprintln!("<stdin>: {e}");
+                    worst(EXIT_ERRORS);
+                }
+            }
+            continue;
+        }
+        let file = match stlc_compiler::load(path) {
+            Ok(f) => f,
+            Err(e) => {
+                eprintln!("error: {e}");
+                worst(EXIT_USAGE);
+                continue;
+            }
+        };
+        let out = match format_source(&file.text) {
+            Ok(out) => out,
+            Err(e) => {
+                eprintln!("{}: {e}", file.name);
+                worst(EXIT_ERRORS);
+                continue;
+            }
+        };
+        if out == file.text {
+            continue;
+        }
+        if check {
+            eprintln!("{}: would be reformatted", file.name);
+            worst(EXIT_ERRORS);
+            continue;
+        }
+        match write_atomically(path, &out) {
+            Ok(()) => println!("{}: formatted", file.name),
+            Err(e) => {
+                eprintln!("error: cannot write `{}`: {e}", file.name);
+                worst(EXIT_USAGE);
+            }
+        }
+    }
+    code
+}
+
+/// Writes `text` to a temporary file next to `path`, then renames it over `path`, so a
+/// crash leaves the old or the new file, never half of one. Keeps the permissions.
+fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
+    use std::io::Write;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.stlc-fmt.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(text.as_bytes())?;
+        f.sync_all()?;
+        if let Ok(meta) = std::fs::metadata(path) {
+            std::fs::set_permissions(&tmp, meta.permissions())?;
+        }
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
 }
