@@ -25,7 +25,7 @@ pub struct Analysis {
 impl Analysis {
     pub fn new(src: &str, base_dir: Option<&Path>) -> Analysis {
         let check = check_source(src, base_dir);
-        let file = g::parse_file(src).tree;
+        let file = tolerant_parse(src);
         let index = Index::new(&file);
         let env = env_schema(&file);
         Analysis {
@@ -39,6 +39,47 @@ impl Analysis {
     /// The checked task, when the file checks without errors.
     pub fn task(&self) -> Option<&hir::Task> {
         self.check.task.as_ref()
+    }
+}
+
+/// The syntax tree for hovers and navigation. A file being typed often lacks its closing
+/// brackets (`task t { ... spec s = always (d <` at the end), and then the parser has no
+/// task to give back; parsing again with the missing closers appended recovers the
+/// declarations before the cursor. The spans all lie in the original text.
+pub fn tolerant_parse(src: &str) -> g::File {
+    let parsed = g::parse_file(src);
+    let eof = parsed
+        .errors
+        .iter()
+        .any(|e| matches!(e, g::SyntaxError::UnexpectedEof { .. }));
+    if !parsed.tree.tasks.is_empty() && !eof {
+        return parsed.tree;
+    }
+    let (tokens, _) = g::lexer::lex(src);
+    let mut open = Vec::new();
+    for (_, t, _) in &tokens {
+        match t {
+            g::Tok::LBrace => open.push('}'),
+            g::Tok::LParen => open.push(')'),
+            g::Tok::LBracket => open.push(']'),
+            g::Tok::RBrace | g::Tok::RParen | g::Tok::RBracket => {
+                open.pop();
+            }
+            _ => {}
+        }
+    }
+    if open.is_empty() {
+        return parsed.tree;
+    }
+    let mut repaired = String::with_capacity(src.len() + open.len() + 1);
+    repaired.push_str(src);
+    repaired.push('\n');
+    repaired.extend(open.iter().rev());
+    let again = g::parse_file(&repaired);
+    if again.tree.tasks.len() >= parsed.tree.tasks.len() {
+        again.tree
+    } else {
+        parsed.tree
     }
 }
 

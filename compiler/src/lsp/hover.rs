@@ -334,3 +334,4 @@ fn keyword(src: &str, offset: usize) -> Option<HoverText> {
         span: Span::new(*s, *e),
     })
 }
+
