@@ -39,6 +39,8 @@ test: venv
 	cargo build --release --locked -p stlc-compiler
 	install -m 755 $(TARGET_DIR)/release/stlc $(VENV)/bin/stlc
 	$(VENV)/bin/stlc check $(TASKS)
+	$(VENV)/bin/pip install --quiet -r python/requirements.txt
+	$(VENV)/bin/python -m pytest tests/lsp
 
 bench:
 	cargo bench -p stlc-compiler --bench check
