@@ -34,7 +34,8 @@ fn wait_diagnostics(conn: &Connection, version: i64) -> usize {
     loop {
         match conn.receiver.recv_timeout(Duration::from_secs(30)) {
             Ok(Message::Notification(n))
-                if n.method == "textDocument/publishDiagnostics" && n.params["version"] == version =>
+                if n.method == "textDocument/publishDiagnostics"
+                    && n.params["version"] == version =>
             {
                 return n.params["diagnostics"].as_array().map_or(0, Vec::len);
             }
@@ -54,7 +55,10 @@ fn main() {
         json!({ "capabilities": { "textDocument": { "publishDiagnostics": { "relatedInformation": true } } } }),
     )));
     let _ = client.receiver.recv().unwrap();
-    send(Message::Notification(Notification::new("initialized".into(), json!({}))));
+    send(Message::Notification(Notification::new(
+        "initialized".into(),
+        json!({}),
+    )));
 
     let text = generate(1000);
     let lines = text.lines().count();
@@ -63,7 +67,11 @@ fn main() {
         "textDocument/didOpen".into(),
         json!({ "textDocument": { "uri": uri, "languageId": "stl-task", "version": 1, "text": text } }),
     )));
-    assert_eq!(wait_diagnostics(&client, 1), 0, "the generated task checks clean");
+    assert_eq!(
+        wait_diagnostics(&client, 1),
+        0,
+        "the generated task checks clean"
+    );
 
     // `obs.hinge_qpos` on line 2: replace its `q` with `x` and back.
     let line = 2u32;
@@ -83,10 +91,17 @@ fn main() {
                 "end": { "line": line, "character": col + 1 } }, "text": ch } ]
         });
         let t = Instant::now();
-        send(Message::Notification(Notification::new("textDocument/didChange".into(), change)));
+        send(Message::Notification(Notification::new(
+            "textDocument/didChange".into(),
+            change,
+        )));
         let n = wait_diagnostics(&client, version);
         times.push(t.elapsed().as_secs_f64() * 1e3);
-        assert_eq!(n > 0, i % 2 == 0, "the broken name is reported, the fixed one is not");
+        assert_eq!(
+            n > 0,
+            i % 2 == 0,
+            "the broken name is reported, the fixed one is not"
+        );
     }
     times.sort_by(f64::total_cmp);
     println!(
@@ -97,7 +112,14 @@ fn main() {
         times[times.len() - 1]
     );
 
-    send(Message::Request(Request::new(RequestId::from(2), "shutdown".into(), Value::Null)));
-    send(Message::Notification(Notification::new("exit".into(), Value::Null)));
+    send(Message::Request(Request::new(
+        RequestId::from(2),
+        "shutdown".into(),
+        Value::Null,
+    )));
+    send(Message::Notification(Notification::new(
+        "exit".into(),
+        Value::Null,
+    )));
     let _ = handle.join();
 }

@@ -160,7 +160,10 @@ impl<'s> Tokens<'s> {
     fn space_before(&self, k: usize) -> bool {
         let p = self.tok(k - 1);
         let t = self.tok(k);
-        if matches!(t, Tok::RParen | Tok::RBracket | Tok::Comma | Tok::Colon | Tok::Dot) {
+        if matches!(
+            t,
+            Tok::RParen | Tok::RBracket | Tok::Comma | Tok::Colon | Tok::Dot
+        ) {
             return false;
         }
         if matches!(p, Tok::LParen | Tok::LBracket | Tok::Dot) {
@@ -212,6 +215,7 @@ pub fn format_source(src: &str) -> Result<String, FormatError> {
     Ok(out)
 }
 
+#[allow(clippy::needless_range_loop)] // `k` indexes tokens, gaps and flags alike
 fn layout(t: &Tokens<'_>) -> String {
     let n = t.toks.len();
     let src = t.src;
@@ -234,8 +238,8 @@ fn layout(t: &Tokens<'_>) -> String {
         match t.tok(i) {
             Tok::LBrace => {
                 let m = mate[i];
-                multiline[i] = depth == 0
-                    || (m != usize::MAX && src[t.toks[i].2..t.toks[m].0].contains('\n'));
+                multiline[i] =
+                    depth == 0 || (m != usize::MAX && src[t.toks[i].2..t.toks[m].0].contains('\n'));
                 if m != usize::MAX {
                     multiline[m] = multiline[i];
                 }
@@ -346,7 +350,14 @@ fn layout(t: &Tokens<'_>) -> String {
             || (tok == Tok::Task && k > 0);
         break_next = false;
         let closed = if is_closer(&tok) { opens.pop() } else { None };
-        if cur.is_none() || newline || forced {
+        let same_line = !newline && !forced;
+        if let (true, Some(l)) = (same_line, cur.as_mut()) {
+            pending_blank = false;
+            if t.space_before(k) {
+                l.code.push(' ');
+            }
+            l.code.push_str(t.text(k));
+        } else {
             push_line(&mut lines, &mut cur);
             push_blank(&mut lines, &mut pending_blank, is_closer(&tok));
             cur = Some(Line {
@@ -357,13 +368,6 @@ fn layout(t: &Tokens<'_>) -> String {
                 code: t.text(k).to_string(),
                 comment: None,
             });
-        } else {
-            pending_blank = false;
-            let l = cur.as_mut().expect("a line is open");
-            if t.space_before(k) {
-                l.code.push(' ');
-            }
-            l.code.push_str(t.text(k));
         }
         if is_opener(&tok) {
             let line_level = cur.as_ref().map_or(0, |l| l.level);
@@ -432,7 +436,10 @@ fn fingerprint(src: &str) -> (Vec<(Tok<'_>, &str)>, Vec<&str>) {
     let (toks, _) = lexer::lex(src);
     let mut comments = Vec::new();
     let mut prev = 0;
-    let ends = toks.iter().map(|&(s, _, e)| (s, e)).chain(std::iter::once((src.len(), src.len())));
+    let ends = toks
+        .iter()
+        .map(|&(s, _, e)| (s, e))
+        .chain(std::iter::once((src.len(), src.len())));
     for (s, e) in ends {
         for g in gap_items(&src[prev..s]) {
             if let Gap::Comment(c) = g {
@@ -499,12 +506,19 @@ mod tests {
 
     #[test]
     fn refuses_syntax_errors() {
-        assert_eq!(format_source("task t { spec = }"), Err(FormatError::Syntax(1)));
+        assert_eq!(
+            format_source("task t { spec = }"),
+            Err(FormatError::Syntax(1))
+        );
     }
 
     #[test]
     fn unary_minus_and_calls() {
-        let out = fmt("task t { spec s = norm (v) - -x < max( 1,2 ) - 3 && eventually[-1, inf) (a) }");
-        assert!(out.contains("spec s = norm(v) - -x < max(1, 2) - 3 && eventually[-1, inf) (a)"), "{out}");
+        let out =
+            fmt("task t { spec s = norm (v) - -x < max( 1,2 ) - 3 && eventually[-1, inf) (a) }");
+        assert!(
+            out.contains("spec s = norm(v) - -x < max(1, 2) - 3 && eventually[-1, inf) (a)"),
+            "{out}"
+        );
     }
 }

@@ -52,7 +52,12 @@ fn every_task_formats_idempotently_and_means_the_same() {
         let once = format_source(&src).unwrap();
         let twice = format_source(&once).unwrap();
         assert_eq!(once, twice, "{}: not idempotent", path.display());
-        assert_eq!(comments(&src), comments(&once), "{}: comments", path.display());
+        assert_eq!(
+            comments(&src),
+            comments(&once),
+            "{}: comments",
+            path.display()
+        );
         let dir = path.parent();
         let before = check_source(&src, dir);
         let after = check_source(&once, dir);
@@ -73,20 +78,41 @@ fn fixtures_format_without_changing_their_diagnostics() {
             Ok(o) => o,
             Err(FormatError::Syntax(_)) => {
                 // Left alone: the file has syntax errors.
-                assert!(check_source(&src, dir).diagnostics.iter().any(|d| d.code.as_str() <= "E0006"));
+                assert!(check_source(&src, dir)
+                    .diagnostics
+                    .iter()
+                    .any(|d| d.code.as_str() <= "E0006"));
                 continue;
             }
             Err(e) => panic!("{}: {e}", path.display()),
         };
         formatted += 1;
-        assert_eq!(format_source(&once).unwrap(), once, "{}: not idempotent", path.display());
-        assert_eq!(comments(&src), comments(&once), "{}: comments", path.display());
+        assert_eq!(
+            format_source(&once).unwrap(),
+            once,
+            "{}: not idempotent",
+            path.display()
+        );
+        assert_eq!(
+            comments(&src),
+            comments(&once),
+            "{}: comments",
+            path.display()
+        );
         let before = check_source(&src, dir);
         let after = check_source(&once, dir);
         let key = |o: &stlc_compiler::CheckOutput| {
             o.diagnostics
                 .iter()
-                .map(|d| (d.code, d.message.clone(), d.label.clone(), d.notes.clone(), d.hints.clone()))
+                .map(|d| {
+                    (
+                        d.code,
+                        d.message.clone(),
+                        d.label.clone(),
+                        d.notes.clone(),
+                        d.hints.clone(),
+                    )
+                })
                 .collect::<Vec<_>>()
         };
         assert_eq!(key(&before), key(&after), "{}", path.display());
@@ -98,7 +124,10 @@ fn fixtures_format_without_changing_their_diagnostics() {
 }
 
 fn stlc(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_stlc")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_stlc"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 #[test]
@@ -114,14 +143,21 @@ fn stlc_fmt_rewrites_checks_and_refuses_syntax_errors() {
     let out = stlc(&["fmt", "--check", path]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("would be reformatted"));
-    assert_eq!(std::fs::read_to_string(&messy).unwrap(), src, "--check changes nothing");
+    assert_eq!(
+        std::fs::read_to_string(&messy).unwrap(),
+        src,
+        "--check changes nothing"
+    );
 
     let out = stlc(&["fmt", path]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
     let formatted = std::fs::read_to_string(&messy).unwrap();
     assert_eq!(formatted, format_source(&src).unwrap());
     assert!(formatted.contains("\n  spec reach = eventually"));
-    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(leftovers.len(), 1, "no temporary file left: {leftovers:?}");
     assert_eq!(stlc(&["fmt", "--check", path]).status.code(), Some(0));
 
@@ -130,8 +166,17 @@ fn stlc_fmt_rewrites_checks_and_refuses_syntax_errors() {
     let out = stlc(&["fmt", broken.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("syntax error"));
-    assert_eq!(std::fs::read_to_string(&broken).unwrap(), "task t { spec = }\n", "untouched");
+    assert_eq!(
+        std::fs::read_to_string(&broken).unwrap(),
+        "task t { spec = }\n",
+        "untouched"
+    );
 
-    assert_eq!(stlc(&["fmt", dir.join("missing.task").to_str().unwrap()]).status.code(), Some(2));
+    assert_eq!(
+        stlc(&["fmt", dir.join("missing.task").to_str().unwrap()])
+            .status
+            .code(),
+        Some(2)
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -61,7 +61,10 @@ impl Client {
 
     fn start(caps: Value) -> Client {
         let mut c = Client::start_uninitialised();
-        let r = c.request("initialize", json!({ "processId": null, "rootUri": null, "capabilities": caps }));
+        let r = c.request(
+            "initialize",
+            json!({ "processId": null, "rootUri": null, "capabilities": caps }),
+        );
         assert!(r.error.is_none(), "{r:?}");
         let result = r.result.unwrap();
         assert_eq!(result["capabilities"]["textDocumentSync"]["change"], 2);
@@ -75,7 +78,10 @@ impl Client {
     }
 
     fn notify(&self, method: &str, params: Value) {
-        self.send(Message::Notification(Notification::new(method.into(), params)));
+        self.send(Message::Notification(Notification::new(
+            method.into(),
+            params,
+        )));
     }
 
     fn recv(&mut self) -> Message {
@@ -88,13 +94,23 @@ impl Client {
     fn request(&mut self, method: &str, params: Value) -> Reply {
         self.next_id += 1;
         let id = RequestId::from(self.next_id);
-        self.send(Message::Request(Request::new(id.clone(), method.into(), params)));
+        self.send(Message::Request(Request::new(
+            id.clone(),
+            method.into(),
+            params,
+        )));
         loop {
             match self.recv() {
                 Message::Response(r) if r.id == id => {
                     return match r.response_result {
-                        Ok(v) => Reply { result: Some(v), error: None },
-                        Err(e) => Reply { result: None, error: Some(e) },
+                        Ok(v) => Reply {
+                            result: Some(v),
+                            error: None,
+                        },
+                        Err(e) => Reply {
+                            result: None,
+                            error: Some(e),
+                        },
                     }
                 }
                 Message::Response(r) => panic!("unexpected response {r:?}"),
@@ -119,7 +135,10 @@ impl Client {
                     && n.params["uri"] == uri
                     && version.is_none_or(|v| n.params["version"] == v)
                 {
-                    return n.params["diagnostics"].as_array().cloned().unwrap_or_default();
+                    return n.params["diagnostics"]
+                        .as_array()
+                        .cloned()
+                        .unwrap_or_default();
                 }
             }
             assert!(Instant::now() < deadline, "no diagnostics for {uri}");
@@ -166,12 +185,20 @@ fn at(uri: &str, text: &str, offset: usize) -> Value {
 }
 
 fn range_of(v: &Value) -> ((u64, u64), (u64, u64)) {
-    let p = |x: &Value| (x["line"].as_u64().unwrap(), x["character"].as_u64().unwrap());
+    let p = |x: &Value| {
+        (
+            x["line"].as_u64().unwrap(),
+            x["character"].as_u64().unwrap(),
+        )
+    };
     (p(&v["start"]), p(&v["end"]))
 }
 
 /// What `stlc check` reports, as (code, first line of the message, range).
-fn expected(text: &str, dir: Option<&Path>) -> Vec<(String, String, ((u64, u64), (u64, u64)))> {
+/// (code, first line of the message, ((line, character), (line, character))).
+type Seen = (String, String, ((u64, u64), (u64, u64)));
+
+fn expected(text: &str, dir: Option<&Path>) -> Vec<Seen> {
     let out = stlc_compiler::check_source(text, dir);
     out.diagnostics
         .iter()
@@ -187,13 +214,19 @@ fn expected(text: &str, dir: Option<&Path>) -> Vec<(String, String, ((u64, u64),
         .collect()
 }
 
-fn got(diags: &[Value]) -> Vec<(String, String, ((u64, u64), (u64, u64)))> {
+fn got(diags: &[Value]) -> Vec<Seen> {
     diags
         .iter()
         .map(|d| {
             (
                 d["code"].as_str().unwrap().to_string(),
-                d["message"].as_str().unwrap().lines().next().unwrap().to_string(),
+                d["message"]
+                    .as_str()
+                    .unwrap()
+                    .lines()
+                    .next()
+                    .unwrap()
+                    .to_string(),
                 range_of(&d["range"]),
             )
         })
@@ -214,13 +247,22 @@ fn fixtures() -> Vec<PathBuf> {
 fn diagnostics_are_those_of_stlc_check() {
     let mut c = Client::start(vscode_like());
     let mut files = fixtures();
-    files.extend(std::fs::read_dir(repo().join("tasks")).unwrap().map(|e| e.unwrap().path()));
+    files.extend(
+        std::fs::read_dir(repo().join("tasks"))
+            .unwrap()
+            .map(|e| e.unwrap().path()),
+    );
     for path in files {
         let text = std::fs::read_to_string(&path).unwrap();
         let uri = uri_of(&path);
         let diags = c.open(&uri, &text);
         let dir = std::fs::canonicalize(&path).unwrap();
-        assert_eq!(got(&diags), expected(&text, dir.parent()), "{}", path.display());
+        assert_eq!(
+            got(&diags),
+            expected(&text, dir.parent()),
+            "{}",
+            path.display()
+        );
         for d in &diags {
             assert_eq!(d["source"], "stlc");
             let sev = d["severity"].as_u64().unwrap();
@@ -239,7 +281,10 @@ fn message_has_label_notes_and_hints_and_related_information() {
     let uri = uri_of(&path);
     let diags = c.open(&uri, &text);
     let m = diags[0]["message"].as_str().unwrap();
-    assert!(m.starts_with("`Door` has no observation `hinge_qpoz`\nunknown observation"), "{m}");
+    assert!(
+        m.starts_with("`Door` has no observation `hinge_qpoz`\nunknown observation"),
+        "{m}"
+    );
     assert!(m.contains("\nhelp: did you mean `hinge_qpos`?"), "{m}");
 
     let path = repo().join("tests/fixtures/diagnostics/13_duplicate_spec.task");
@@ -257,7 +302,10 @@ fn message_has_label_notes_and_hints_and_related_information() {
     let diags = c.open(&uri, &text);
     let d = diags.iter().find(|d| d["code"] == "E0013").unwrap();
     assert!(d.get("relatedInformation").is_none());
-    assert!(d["message"].as_str().unwrap().contains(": first declared here as a spec"));
+    assert!(d["message"]
+        .as_str()
+        .unwrap()
+        .contains(": first declared here as a spec"));
     assert_eq!(c.finish(), Exit::Clean);
 }
 
@@ -288,7 +336,10 @@ fn full_and_incremental_sync() {
             { "range": { "start": pos(TASK, 0), "end": pos(TASK, 2) }, "text": "//" }
         ] }),
     );
-    assert!(c.diagnostics(uri, Some(3)).is_empty(), "fixed: diagnostics cleared");
+    assert!(
+        c.diagnostics(uri, Some(3)).is_empty(),
+        "fixed: diagnostics cleared"
+    );
     // Full sync.
     c.notify(
         "textDocument/didChange",
@@ -296,14 +347,22 @@ fn full_and_incremental_sync() {
     );
     assert_eq!(c.diagnostics(uri, Some(4))[0]["code"], "E0004");
     // Closing clears the diagnostics.
-    c.notify("textDocument/didClose", json!({ "textDocument": { "uri": uri } }));
+    c.notify(
+        "textDocument/didClose",
+        json!({ "textDocument": { "uri": uri } }),
+    );
     assert!(c.diagnostics(uri, None).is_empty());
     assert_eq!(c.finish(), Exit::Clean);
 }
 
 fn hover_text(c: &mut Client, uri: &str, text: &str, offset: usize) -> String {
     let h = c.result("textDocument/hover", at(uri, text, offset));
-    assert_eq!(h["contents"]["kind"], "markdown", "{h} at {offset}: {:?}", &text[offset..offset + 10]);
+    assert_eq!(
+        h["contents"]["kind"],
+        "markdown",
+        "{h} at {offset}: {:?}",
+        &text[offset..offset + 10]
+    );
     h["contents"]["value"].as_str().unwrap().to_string()
 }
 
@@ -314,11 +373,20 @@ fn hovers() {
     c.open(uri, TASK);
     // A signal: type, binding, the docs of the fields it reads.
     let h = hover_text(&mut c, uri, TASK, TASK.find("(d <= 0.2)").unwrap() + 1);
-    assert!(h.contains("signal d: scalar = norm(obs.achieved_goal - obs.desired_goal)"), "{h}");
-    assert!(h.contains("`obs.desired_goal`: vec3 — Target position (m)."), "{h}");
+    assert!(
+        h.contains("signal d: scalar = norm(obs.achieved_goal - obs.desired_goal)"),
+        "{h}"
+    );
+    assert!(
+        h.contains("`obs.desired_goal`: vec3 — Target position (m)."),
+        "{h}"
+    );
     // A spec: as written, and as checked with intervals in samples (2 s = 50 samples).
     let h = hover_text(&mut c, uri, TASK, TASK.find("reach &&").unwrap());
-    assert!(h.contains("spec reach = eventually[0, 2s] (d <= 0.2)"), "{h}");
+    assert!(
+        h.contains("spec reach = eventually[0, 2s] (d <= 0.2)"),
+        "{h}"
+    );
     assert!(h.contains("checked (intervals in samples)"), "{h}");
     assert!(h.contains("eventually[0, 50] (d <= 0.2)"), "{h}");
     assert!(h.contains("scale 0.2 (inferred)"), "{h}");
@@ -326,10 +394,19 @@ fn hovers() {
     let off = TASK.find("gamma").unwrap();
     let hv = c.result("textDocument/hover", at(uri, TASK, off + 2));
     let h = hv["contents"]["value"].as_str().unwrap();
-    assert!(h.contains("Discount factor γ") && h.contains("a number in (0, 1]"), "{h}");
+    assert!(
+        h.contains("Discount factor γ") && h.contains("a number in (0, 1]"),
+        "{h}"
+    );
     assert!(h.contains("default `0.99`"), "{h}");
     let (s, e) = range_of(&hv["range"]);
-    assert_eq!((s, e.1 - s.1), ((8, off as u64 - TASK[..off].rfind('\n').unwrap() as u64 - 1), 5));
+    assert_eq!(
+        (s, e.1 - s.1),
+        (
+            (8, off as u64 - TASK[..off].rfind('\n').unwrap() as u64 - 1),
+            5
+        )
+    );
     // An env option, an observation field, the env id, a function, a keyword.
     let h = hover_text(&mut c, uri, TASK, TASK.find("reward_type").unwrap());
     assert!(h.contains("sparse (-1 until success)"), "{h}");
@@ -342,14 +419,30 @@ fn hovers() {
     let h = hover_text(&mut c, uri, TASK, TASK.find("always").unwrap());
     assert!(h.contains("minimum"), "{h}");
     // Nothing under the cursor.
-    assert_eq!(c.result("textDocument/hover", at(uri, TASK, TASK.find("{ source").unwrap())), Value::Null);
+    assert_eq!(
+        c.result(
+            "textDocument/hover",
+            at(uri, TASK, TASK.find("{ source").unwrap())
+        ),
+        Value::Null
+    );
 
     // A half-typed file still has hovers; the checked form waits for a clean file.
     let half = "task t {\n  env panda_gym \"PandaReach-v3\"\n  signal d: scalar = norm(obs.achieved_goal - obs.desired_goal)\n  spec reach = eventually (d <= 0.2)\n  spec broken = always (d <\n";
     c.open("untitled:half.task", half);
-    let h = hover_text(&mut c, "untitled:half.task", half, half.find("(d <= ").unwrap() + 1);
+    let h = hover_text(
+        &mut c,
+        "untitled:half.task",
+        half,
+        half.find("(d <= ").unwrap() + 1,
+    );
     assert!(h.contains("signal d: scalar"), "{h}");
-    let h = hover_text(&mut c, "untitled:half.task", half, half.find("reach").unwrap());
+    let h = hover_text(
+        &mut c,
+        "untitled:half.task",
+        half,
+        half.find("reach").unwrap(),
+    );
     assert!(h.contains("checked form shown once the file checks"), "{h}");
     assert_eq!(c.finish(), Exit::Clean);
 }
@@ -371,7 +464,10 @@ fn completion() {
     let text = TASK.replace("  demos {", "  signal v: vec3 = obs.\n  demos {");
     c.open(uri, &text);
     let l = labels(&mut c, uri, &text, text.find("obs.\n").unwrap() + 4);
-    assert!(l.contains(&"achieved_goal".to_string()) && l.contains(&"ee_vel".to_string()), "{l:?}");
+    assert!(
+        l.contains(&"achieved_goal".to_string()) && l.contains(&"ee_vel".to_string()),
+        "{l:?}"
+    );
     // Spec names, signal names, temporal keywords, functions in a spec.
     let text = TASK.replace("  demos {", "  spec more = \n  demos {");
     c.open(uri, &text);
@@ -383,7 +479,10 @@ fn completion() {
     let text = TASK.replace("gamma = 0.95 }", "gamma = 0.95,  }");
     c.open(uri, &text);
     let l = labels(&mut c, uri, &text, text.find("0.95, ").unwrap() + 6);
-    assert!(l.contains(&"batch".to_string()) && !l.contains(&"gamma".to_string()), "{l:?}");
+    assert!(
+        l.contains(&"batch".to_string()) && !l.contains(&"gamma".to_string()),
+        "{l:?}"
+    );
     let text = TASK.replace("algo = sac", "algo = ");
     c.open(uri, &text);
     let l = labels(&mut c, uri, &text, text.find("algo = ").unwrap() + 7);
@@ -434,7 +533,13 @@ fn definition_references_highlight_rename() {
         json!({ "textDocument": { "uri": uri }, "position": pos(TASK, use_of_d), "newName": "always" }),
     );
     assert!(bad.error.is_some());
-    assert_eq!(c.result("textDocument/definition", at(uri, TASK, TASK.find("sac").unwrap())), Value::Null);
+    assert_eq!(
+        c.result(
+            "textDocument/definition",
+            at(uri, TASK, TASK.find("sac").unwrap())
+        ),
+        Value::Null
+    );
     assert_eq!(c.finish(), Exit::Clean);
 }
 
@@ -443,23 +548,52 @@ fn document_symbols() {
     let mut c = Client::start(vscode_like());
     let uri = "untitled:sym.task";
     c.open(uri, TASK);
-    let s = c.result("textDocument/documentSymbol", json!({ "textDocument": { "uri": uri } }));
+    let s = c.result(
+        "textDocument/documentSymbol",
+        json!({ "textDocument": { "uri": uri } }),
+    );
     let task = &s[0];
     assert_eq!(task["name"], "t");
-    let names: Vec<&str> = task["children"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["env panda_gym \"PandaReach-v3\"", "d", "reach", "quick", "demos", "reward", "learn"]);
+    let names: Vec<&str> = task["children"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "env panda_gym \"PandaReach-v3\"",
+            "d",
+            "reach",
+            "quick",
+            "demos",
+            "reward",
+            "learn"
+        ]
+    );
     assert_eq!(c.finish(), Exit::Clean);
     // Flat for clients without hierarchical symbols.
     let mut c = Client::start(json!({}));
     c.open(uri, TASK);
-    let s = c.result("textDocument/documentSymbol", json!({ "textDocument": { "uri": uri } }));
-    assert!(s.as_array().unwrap().iter().any(|x| x["name"] == "gamma" && x["containerName"] == "learn"));
+    let s = c.result(
+        "textDocument/documentSymbol",
+        json!({ "textDocument": { "uri": uri } }),
+    );
+    assert!(s
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|x| x["name"] == "gamma" && x["containerName"] == "learn"));
     assert_eq!(c.finish(), Exit::Clean);
 }
 
 fn apply_edits(text: &str, edits: &[Value]) -> String {
     let offset = |p: &Value| {
-        let (line, ch) = (p["line"].as_u64().unwrap() as usize, p["character"].as_u64().unwrap() as usize);
+        let (line, ch) = (
+            p["line"].as_u64().unwrap() as usize,
+            p["character"].as_u64().unwrap() as usize,
+        );
         let start: usize = text.split_inclusive('\n').take(line).map(str::len).sum();
         let mut units = 0;
         let mut off = start;
@@ -486,12 +620,18 @@ fn apply_edits(text: &str, edits: &[Value]) -> String {
 fn formatting_uses_the_shared_formatter() {
     let mut c = Client::start(vscode_like());
     let uri = "untitled:fmt.task";
-    let messy = TASK.replace("  spec reach = eventually[0, 2s]", "spec   reach=eventually [0,2s]");
+    let messy = TASK.replace(
+        "  spec reach = eventually[0, 2s]",
+        "spec   reach=eventually [0,2s]",
+    );
     c.open(uri, &messy);
     let p = json!({ "textDocument": { "uri": uri }, "options": { "tabSize": 2, "insertSpaces": true } });
     let edits = c.result("textDocument/formatting", p.clone());
     let formatted = apply_edits(&messy, edits.as_array().unwrap());
-    assert_eq!(formatted, stlc_compiler::format::format_source(&messy).unwrap());
+    assert_eq!(
+        formatted,
+        stlc_compiler::format::format_source(&messy).unwrap()
+    );
     assert!(formatted.contains("\n  spec reach = eventually[0, 2s] (d <= 0.2)\n"));
     // Already formatted: no edits. Syntax errors: left alone.
     c.notify(
@@ -514,7 +654,10 @@ fn protocol_errors_do_not_stop_the_server() {
     let r = c.request("textDocument/hover", json!({}));
     assert_eq!(r.error.unwrap().code, -32002);
     c.notify("exit", Value::Null);
-    assert_eq!(c.server.take().unwrap().join().unwrap(), Exit::WithoutShutdown);
+    assert_eq!(
+        c.server.take().unwrap().join().unwrap(),
+        Exit::WithoutShutdown
+    );
 
     let mut c = Client::start(vscode_like());
     let r = c.request("workspace/frobnicate", json!({}));
@@ -532,8 +675,17 @@ fn protocol_errors_do_not_stop_the_server() {
         ] }),
     );
     // Requests for documents that are not open answer null.
-    assert_eq!(c.result("textDocument/hover", at("untitled:nope", "", 0)), Value::Null);
-    assert_eq!(c.result("textDocument/documentSymbol", json!({ "textDocument": { "uri": "untitled:nope" } })), Value::Null);
+    assert_eq!(
+        c.result("textDocument/hover", at("untitled:nope", "", 0)),
+        Value::Null
+    );
+    assert_eq!(
+        c.result(
+            "textDocument/documentSymbol",
+            json!({ "textDocument": { "uri": "untitled:nope" } })
+        ),
+        Value::Null
+    );
     // After shutdown: requests are refused, exit ends the session cleanly.
     let r = c.request("shutdown", Value::Null);
     assert!(r.error.is_none());
@@ -545,7 +697,10 @@ fn protocol_errors_do_not_stop_the_server() {
     // Exit without shutdown.
     let mut c = Client::start(vscode_like());
     c.notify("exit", Value::Null);
-    assert_eq!(c.server.take().unwrap().join().unwrap(), Exit::WithoutShutdown);
+    assert_eq!(
+        c.server.take().unwrap().join().unwrap(),
+        Exit::WithoutShutdown
+    );
     // The client going away.
     let c = Client::start(vscode_like());
     let Client { conn, server, .. } = c;
@@ -572,9 +727,38 @@ impl Rng {
 }
 
 const PIECES: &[&str] = &[
-    "", " ", "\n", "x", "d", "obs.", "obs.achieved_goal", "(", ")", "{", "}", "[", "]", ",", "=",
-    "<= 0.2", "spec s = ", "signal q: scalar = ", "always ", "eventually[0, 5] ", "&&", "\"",
-    "// φ ≤ 𝄞\n", "φ", "≤", "𝄞", "2.5s", "learn { algo = sac }", "task", "}\n}", "-", "!",
+    "",
+    " ",
+    "\n",
+    "x",
+    "d",
+    "obs.",
+    "obs.achieved_goal",
+    "(",
+    ")",
+    "{",
+    "}",
+    "[",
+    "]",
+    ",",
+    "=",
+    "<= 0.2",
+    "spec s = ",
+    "signal q: scalar = ",
+    "always ",
+    "eventually[0, 5] ",
+    "&&",
+    "\"",
+    "// φ ≤ 𝄞\n",
+    "φ",
+    "≤",
+    "𝄞",
+    "2.5s",
+    "learn { algo = sac }",
+    "task",
+    "}\n}",
+    "-",
+    "!",
 ];
 
 fn random_char_boundary(rng: &mut Rng, text: &str) -> usize {
@@ -599,13 +783,18 @@ fn random_edits_keep_server_and_client_in_sync() {
         let b = random_char_boundary(&mut rng, &model);
         let (s, e) = (a.min(b), a.max(b));
         // Mostly small deletions, so the text stays of a reasonable size.
-        let e = if rng.below(4) == 0 { e } else { s + (e - s).min(rng.below(6)) };
+        let e = if rng.below(4) == 0 {
+            e
+        } else {
+            s + (e - s).min(rng.below(6))
+        };
         let mut e = e.min(model.len());
         while !model.is_char_boundary(e) {
             e += 1;
         }
         let new = rng.pick(PIECES);
-        let change = json!({ "range": { "start": pos(&model, s), "end": pos(&model, e) }, "text": new });
+        let change =
+            json!({ "range": { "start": pos(&model, s), "end": pos(&model, e) }, "text": new });
         model.replace_range(s..e, new);
         c.notify(
             "textDocument/didChange",
@@ -622,12 +811,19 @@ fn random_edits_keep_server_and_client_in_sync() {
             ]);
             let r = c.request(method, at(uri, &model, o));
             assert!(r.error.is_none(), "{method} at step {step}: {:?}", r.error);
-            let r = c.request("textDocument/documentSymbol", json!({ "textDocument": { "uri": uri } }));
+            let r = c.request(
+                "textDocument/documentSymbol",
+                json!({ "textDocument": { "uri": uri } }),
+            );
             assert!(r.error.is_none());
         }
         if step % 50 == 0 {
             let r = c.request("textDocument/formatting", json!({ "textDocument": { "uri": uri }, "options": { "tabSize": 2, "insertSpaces": true } }));
-            assert!(r.error.is_none(), "formatting at step {step}: {:?}", r.error);
+            assert!(
+                r.error.is_none(),
+                "formatting at step {step}: {:?}",
+                r.error
+            );
         }
     }
     // The server's text is the client's: its last diagnostics are those of the model.
@@ -646,18 +842,28 @@ fn stale_out_of_order_and_out_of_range_edits_never_crash() {
         let p = |rng: &mut Rng| json!({ "line": rng.below(40) as i64, "character": rng.below(200) as i64 });
         let change = match rng.below(5) {
             0 => json!({ "text": rng.pick(PIECES) }),
-            _ => json!({ "range": { "start": p(&mut rng), "end": p(&mut rng) }, "text": rng.pick(PIECES) }),
+            _ => {
+                json!({ "range": { "start": p(&mut rng), "end": p(&mut rng) }, "text": rng.pick(PIECES) })
+            }
         };
         // Versions that go backwards and repeat, and the odd lone `\r`.
         let version = [1, 0, 7, 3, 1000, -1][rng.below(6)];
-        let text_piece = if rng.below(10) == 0 { json!({ "range": { "start": p(&mut rng), "end": p(&mut rng) }, "text": "\r" }) } else { change };
+        let text_piece = if rng.below(10) == 0 {
+            json!({ "range": { "start": p(&mut rng), "end": p(&mut rng) }, "text": "\r" })
+        } else {
+            change
+        };
         c.notify(
             "textDocument/didChange",
             json!({ "textDocument": { "uri": uri, "version": version }, "contentChanges": [text_piece] }),
         );
         if step % 5 == 0 {
             let position = p(&mut rng);
-            for method in ["textDocument/hover", "textDocument/completion", "textDocument/references"] {
+            for method in [
+                "textDocument/hover",
+                "textDocument/completion",
+                "textDocument/references",
+            ] {
                 let mut params = json!({ "textDocument": { "uri": uri }, "position": position });
                 if method == "textDocument/references" {
                     params["context"] = json!({ "includeDeclaration": true });

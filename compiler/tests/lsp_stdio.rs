@@ -100,7 +100,9 @@ fn initialize(s: &mut Server) {
     s.send(json!({ "jsonrpc": "2.0", "id": 1, "method": "initialize", "params": { "processId": null, "rootUri": null, "capabilities": {} } }));
     let r = s.response(1);
     assert_eq!(r["result"]["serverInfo"]["name"], "stlc");
-    assert!(r["result"]["capabilities"]["hoverProvider"].as_bool().unwrap());
+    assert!(r["result"]["capabilities"]["hoverProvider"]
+        .as_bool()
+        .unwrap());
     s.send(json!({ "jsonrpc": "2.0", "method": "initialized", "params": {} }));
 }
 
@@ -117,12 +119,20 @@ fn a_session_over_stdio_exits_zero_after_shutdown() {
             break m["params"]["diagnostics"].clone();
         }
     };
-    let codes: Vec<&str> = diags.as_array().unwrap().iter().map(|d| d["code"].as_str().unwrap()).collect();
+    let codes: Vec<&str> = diags
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d["code"].as_str().unwrap())
+        .collect();
     assert!(codes.contains(&"E0023"), "{codes:?}");
     s.send(json!({ "jsonrpc": "2.0", "id": 2, "method": "textDocument/hover", "params": {
         "textDocument": { "uri": "file:///tmp/stlc-lsp-stdio-test.task" }, "position": { "line": 2, "character": 10 } } }));
     let r = s.response(2);
-    assert!(r["result"]["contents"]["value"].as_str().unwrap().contains("signal hinge: scalar"));
+    assert!(r["result"]["contents"]["value"]
+        .as_str()
+        .unwrap()
+        .contains("signal hinge: scalar"));
     s.send(json!({ "jsonrpc": "2.0", "id": 3, "method": "no/such/method", "params": {} }));
     assert_eq!(s.response(3)["error"]["code"], -32601);
     s.send(json!({ "jsonrpc": "2.0", "id": 4, "method": "shutdown" }));

@@ -144,7 +144,11 @@ pub fn complete(a: &Analysis, src: &str, offset: usize, snippets: bool) -> Vec<I
         .copied();
     let before: Vec<lexer::Spanned<'_>> = match in_string {
         Some((s, _, _)) => tokens.iter().filter(|t| t.2 <= s).copied().collect(),
-        None => tokens.iter().filter(|t| t.2 <= word_start).copied().collect(),
+        None => tokens
+            .iter()
+            .filter(|t| t.2 <= word_start)
+            .copied()
+            .collect(),
     };
     let decls = declared(&tokens);
 
@@ -184,7 +188,14 @@ pub fn complete(a: &Analysis, src: &str, offset: usize, snippets: bool) -> Vec<I
                     && i >= 2
                     && matches!(before[i - 1].1, Tok::Ident(_))
                     && before[i - 2].1 == Tok::Spec;
-                frames.push((if attrs { Frame::SpecAttrs } else { Frame::Paren }, i));
+                frames.push((
+                    if attrs {
+                        Frame::SpecAttrs
+                    } else {
+                        Frame::Paren
+                    },
+                    i,
+                ));
             }
             Tok::LBracket => frames.push((Frame::Bracket, i)),
             Tok::RBrace | Tok::RParen | Tok::RBracket => {
@@ -404,10 +415,16 @@ fn values(table: &[KeySpec], key: &str, snippets: bool) -> Vec<Item> {
         ValueKind::Bool => vec![v("true"), v("false")],
         ValueKind::Sym(c) => c.iter().map(|s| v(s)).collect(),
         ValueKind::Str(c) => c.iter().map(|s| v(&format!("\"{s}\""))).collect(),
-        ValueKind::Frontier => ["replace", "merge(min)", "merge(max)", "merge(mean)", "naive_merge"]
-            .iter()
-            .map(|s| v(s))
-            .collect(),
+        ValueKind::Frontier => [
+            "replace",
+            "merge(min)",
+            "merge(max)",
+            "merge(mean)",
+            "naive_merge",
+        ]
+        .iter()
+        .map(|s| v(s))
+        .collect(),
         ValueKind::RewardModel => vec![
             v("mlp[200, 200]").snippet("mlp[${1:200}, ${2:200}]"),
             v("gp"),
@@ -448,12 +465,24 @@ fn item_keywords(snippets: bool) -> Vec<Item> {
         }
     };
     vec![
-        kw("env", "env ${1:panda_gym} \"${2:PandaReach-v3}\"", "the environment"),
-        kw("signal", "signal ${1:name}: ${2:scalar} = $0", "a per-sample signal"),
+        kw(
+            "env",
+            "env ${1:panda_gym} \"${2:PandaReach-v3}\"",
+            "the environment",
+        ),
+        kw(
+            "signal",
+            "signal ${1:name}: ${2:scalar} = $0",
+            "a per-sample signal",
+        ),
         kw("spec", "spec ${1:name} = $0", "an STL specification"),
         kw("demos", "demos { $0 }", "demonstration settings"),
         kw("reward", "reward { $0 }", "reward model settings"),
-        kw("learn", "learn { algo = ${1:sac}, timesteps = ${2:100000} }", "learning settings"),
+        kw(
+            "learn",
+            "learn { algo = ${1:sac}, timesteps = ${2:100000} }",
+            "learning settings",
+        ),
     ]
 }
 
@@ -555,7 +584,10 @@ fn expression(
         ("prev", Tok::Prev),
         ("inf", Tok::Inf),
     ];
-    for (kw, tok) in logic.iter().chain(if is_signal { &[][..] } else { temporal }) {
+    for (kw, tok) in logic
+        .iter()
+        .chain(if is_signal { &[][..] } else { temporal })
+    {
         let mut it = Item::new(*kw, ItemKind::Keyword);
         if let Some(d) = keyword_doc(tok) {
             it = it.doc(d);
@@ -588,10 +620,16 @@ mod tests {
         let l = labels(&format!("{head}  signal e: scalar = obs.|\n}}"));
         assert!(l.contains(&"desired_goal".to_string()), "{l:?}");
         let l = labels(&format!("{head}  spec s = eventually (|\n}}"));
-        assert!(l.contains(&"d".to_string()) && l.contains(&"always".to_string()), "{l:?}");
+        assert!(
+            l.contains(&"d".to_string()) && l.contains(&"always".to_string()),
+            "{l:?}"
+        );
         assert!(!l.contains(&"obs".to_string()));
         let l = labels(&format!("{head}  learn {{ algo = sac, |\n}}"));
-        assert!(l.contains(&"gamma".to_string()) && !l.contains(&"algo".to_string()), "{l:?}");
+        assert!(
+            l.contains(&"gamma".to_string()) && !l.contains(&"algo".to_string()),
+            "{l:?}"
+        );
         let l = labels(&format!("{head}  learn {{ algo = |\n}}"));
         assert_eq!(l, vec!["tqc", "sac", "a2c", "ppo"]);
         let l = labels(&format!("{head}  |\n}}"));

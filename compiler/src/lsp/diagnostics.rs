@@ -3,8 +3,8 @@
 //! secondary labels as related information.
 
 use lsp_types::{
-    Diagnostic as LspDiagnostic, DiagnosticRelatedInformation, DiagnosticSeverity,
-    DiagnosticTag, Location, NumberOrString, Uri,
+    Diagnostic as LspDiagnostic, DiagnosticRelatedInformation, DiagnosticSeverity, DiagnosticTag,
+    Location, NumberOrString, Uri,
 };
 
 use crate::codes::Code;
@@ -29,7 +29,12 @@ pub fn to_lsp(
     if !related {
         for l in &d.secondary {
             let p = index.position(text, l.span.start as usize);
-            message.push_str(&format!("\n{}:{}: {}", p.line + 1, p.character + 1, l.message));
+            message.push_str(&format!(
+                "\n{}:{}: {}",
+                p.line + 1,
+                p.character + 1,
+                l.message
+            ));
         }
     }
     for n in &d.notes {

@@ -292,7 +292,10 @@ mod tests {
         let clef = text.find('𝄞').unwrap();
         assert_eq!(idx.offset(text, Position::new(0, 10)), clef);
         // Past the end of a line: the end of its content, before `\r\n`.
-        assert_eq!(idx.offset(text, Position::new(1, 99)), text.find("\r\n").unwrap());
+        assert_eq!(
+            idx.offset(text, Position::new(1, 99)),
+            text.find("\r\n").unwrap()
+        );
         assert_eq!(idx.offset(text, Position::new(3, 0)), text.len() - 1);
         assert_eq!(idx.offset(text, Position::new(9, 9)), text.len());
         // Offsets inside a character move back to its start.

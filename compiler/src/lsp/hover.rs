@@ -59,7 +59,10 @@ pub fn hover(a: &Analysis, src: &str, offset: usize) -> Option<HoverText> {
             let f = &ix.fields[i];
             let md = match a.env.as_ref().and_then(|e| e.field(&f.name)) {
                 Some(field) => field_doc(a.env.as_ref().expect("has env"), field),
-                None => format!("`obs.{}`: not an observation of the declared environment", f.name),
+                None => format!(
+                    "`obs.{}`: not an observation of the declared environment",
+                    f.name
+                ),
             };
             Some(HoverText {
                 markdown: md,
@@ -87,14 +90,13 @@ pub fn hover(a: &Analysis, src: &str, offset: usize) -> Option<HoverText> {
         Some(Target::EnvKind) => {
             let env = ix.env.as_ref()?;
             let f = envs::family(&env.kind)?;
-            let ids = f.ids.iter().map(|i| format!("`\"{i}\"`")).collect::<Vec<_>>();
+            let ids = f
+                .ids
+                .iter()
+                .map(|i| format!("`\"{i}\"`"))
+                .collect::<Vec<_>>();
             Some(HoverText {
-                markdown: format!(
-                    "**{}**: {}\n\nids: {}",
-                    f.kind,
-                    f.doc,
-                    ids.join(", ")
-                ),
+                markdown: format!("**{}**: {}\n\nids: {}", f.kind, f.doc, ids.join(", ")),
                 span: env.kind_span,
             })
         }
@@ -176,7 +178,9 @@ fn env_doc(s: &EnvSchema) -> String {
     let mut o = String::new();
     let period = s
         .sample_period
-        .map_or("none (bounds in samples)".to_string(), |dt| format!("{dt} s"));
+        .map_or("none (bounds in samples)".to_string(), |dt| {
+            format!("{dt} s")
+        });
     let _ = writeln!(o, "**{} \"{}\"**\n", s.kind, s.id);
     let _ = writeln!(
         o,
@@ -278,7 +282,10 @@ fn spec(a: &Analysis, src: &str, d: usize) -> String {
             );
         }
         None => {
-            let _ = writeln!(o, "\n*checked form shown once the file checks without errors*");
+            let _ = writeln!(
+                o,
+                "\n*checked form shown once the file checks without errors*"
+            );
         }
     }
     let users = users(a, d);
@@ -334,4 +341,3 @@ fn keyword(src: &str, offset: usize) -> Option<HoverText> {
         span: Span::new(*s, *e),
     })
 }
-

@@ -205,7 +205,8 @@ impl Index {
                     owner,
                 });
             }
-            ExprKind::Field(base, f) if matches!(&base.kind, ExprKind::Name(n) if n.name == "obs") => {
+            ExprKind::Field(base, f) if matches!(&base.kind, ExprKind::Name(n) if n.name == "obs") =>
+            {
                 self.fields.push(FieldRef {
                     name: f.name.clone(),
                     span: f.span,
@@ -230,7 +231,11 @@ impl Index {
 
     /// The innermost indexed thing at `offset` (a cursor right after a name counts).
     pub fn at(&self, offset: usize) -> Option<Target> {
-        if let Some(i) = self.decls.iter().position(|d| contains(d.name_span, offset)) {
+        if let Some(i) = self
+            .decls
+            .iter()
+            .position(|d| contains(d.name_span, offset))
+        {
             return Some(Target::Decl(i));
         }
         if let Some(i) = self.refs.iter().position(|r| contains(r.span, offset)) {

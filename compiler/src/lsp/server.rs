@@ -12,14 +12,14 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use lsp_server::{Connection, ErrorCode, Message, Notification, ProtocolError, Request, Response};
 use lsp_types::{
-    CompletionItem, CompletionItemKind, CompletionOptions, CompletionResponse,
-    CompletionTextEdit, DocumentHighlight, DocumentHighlightKind, DocumentSymbol,
-    DocumentSymbolResponse, Documentation, GotoDefinitionResponse, Hover, HoverContents,
-    HoverProviderCapability, InsertTextFormat, Location, MarkupContent, MarkupKind, OneOf,
-    Position, PositionEncodingKind, PrepareRenameResponse, PublishDiagnosticsParams, Range,
-    RenameOptions, SaveOptions, ServerCapabilities, SymbolInformation, SymbolKind,
-    TextDocumentContentChangeEvent, TextDocumentSyncCapability, TextDocumentSyncKind,
-    TextDocumentSyncOptions, TextDocumentSyncSaveOptions, TextEdit, Uri, WorkspaceEdit,
+    CompletionItem, CompletionItemKind, CompletionOptions, CompletionResponse, CompletionTextEdit,
+    DocumentHighlight, DocumentHighlightKind, DocumentSymbol, DocumentSymbolResponse,
+    Documentation, GotoDefinitionResponse, Hover, HoverContents, HoverProviderCapability,
+    InsertTextFormat, Location, MarkupContent, MarkupKind, OneOf, Position, PositionEncodingKind,
+    PrepareRenameResponse, PublishDiagnosticsParams, Range, RenameOptions, SaveOptions,
+    ServerCapabilities, SymbolInformation, SymbolKind, TextDocumentContentChangeEvent,
+    TextDocumentSyncCapability, TextDocumentSyncKind, TextDocumentSyncOptions,
+    TextDocumentSyncSaveOptions, TextEdit, Uri, WorkspaceEdit,
 };
 use serde_json::{json, Value};
 
@@ -266,7 +266,8 @@ impl Server<'_> {
     fn notification(&mut self, n: Notification) {
         match n.method.as_str() {
             "textDocument/didOpen" => {
-                let Ok(p) = serde_json::from_value::<lsp_types::DidOpenTextDocumentParams>(n.params)
+                let Ok(p) =
+                    serde_json::from_value::<lsp_types::DidOpenTextDocumentParams>(n.params)
                 else {
                     return;
                 };
@@ -298,7 +299,8 @@ impl Server<'_> {
             }
             "textDocument/didSave" => {
                 // A demo file may have appeared: check again.
-                let Ok(p) = serde_json::from_value::<lsp_types::DidSaveTextDocumentParams>(n.params)
+                let Ok(p) =
+                    serde_json::from_value::<lsp_types::DidSaveTextDocumentParams>(n.params)
                 else {
                     return;
                 };
@@ -454,7 +456,11 @@ impl Server<'_> {
                         })
                     }),
                     sort_text: Some(format!("{i:04}")),
-                    insert_text: if text_edit.is_some() { None } else { insert_text },
+                    insert_text: if text_edit.is_some() {
+                        None
+                    } else {
+                        insert_text
+                    },
                     insert_text_format: if text_edit.is_some() { None } else { format },
                     text_edit,
                     ..Default::default()
@@ -568,6 +574,8 @@ impl Server<'_> {
         }
     }
 
+    // `Uri` caches its parse lazily; it is never mutated through the map's keys.
+    #[allow(clippy::mutable_key_type)]
     fn rename(&mut self, p: Value) -> Answer {
         let p: lsp_types::RenameParams = params(p)?;
         let tp = p.text_document_position;

@@ -82,7 +82,11 @@ pub fn outline(file: &g::File, src: &str) -> Vec<Symbol> {
                         },
                         Item::Signal(s) => Symbol {
                             name: s.name.name.clone(),
-                            detail: Some(format!("{} = {}", s.ty.name.name, text(src, s.value.span))),
+                            detail: Some(format!(
+                                "{} = {}",
+                                s.ty.name.name,
+                                text(src, s.value.span)
+                            )),
                             kind: SymbolKind::Signal,
                             span: s.span,
                             selection: s.name.span,
@@ -126,13 +130,24 @@ mod tests {
 
     #[test]
     fn outline_of_a_task() {
-        let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../tasks/door.task")).unwrap();
+        let src =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../tasks/door.task"))
+                .unwrap();
         let o = outline(&g::parse_file(&src).tree, &src);
         assert_eq!(o.len(), 1);
         let names: Vec<_> = o[0].children.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(
             names,
-            ["env robosuite \"Door\"", "hinge", "to_handle", "open", "reach", "demos", "reward", "learn"]
+            [
+                "env robosuite \"Door\"",
+                "hinge",
+                "to_handle",
+                "open",
+                "reach",
+                "demos",
+                "reward",
+                "learn"
+            ]
         );
         assert!(o[0].children[7].children.iter().any(|k| k.name == "gamma"));
     }
