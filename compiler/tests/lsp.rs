@@ -443,7 +443,13 @@ fn hovers() {
         half,
         half.find("reach").unwrap(),
     );
-    assert!(h.contains("checked form shown once the file checks"), "{h}");
+    assert!(
+        h.contains("checked (intervals in samples)") && h.contains("eventually (d <= 0.2)"),
+        "{h}"
+    );
+    let at_broken = half.find("broken").unwrap();
+    let h = hover_text(&mut c, "untitled:half.task", half, at_broken);
+    assert!(h.contains("no checked form: this spec has errors"), "{h}");
     assert_eq!(c.finish(), Exit::Clean);
 }
 

@@ -13,6 +13,7 @@ use crate::hir;
 use crate::show;
 
 use super::analysis::Analysis;
+use super::checked;
 use super::index::{DeclKind, KeyOwner, Target};
 
 /// A hover: markdown text and the span it is about.
@@ -281,12 +282,21 @@ fn spec(a: &Analysis, src: &str, d: usize) -> String {
                 if s.scale_inferred { " (inferred)" } else { "" }
             );
         }
-        None => {
-            let _ = writeln!(
-                o,
-                "\n*checked form shown once the file checks without errors*"
-            );
-        }
+        // The file has errors elsewhere: check this spec on its own.
+        None => match checked::spec(&a.file, a.env.as_ref(), &decl.name) {
+            Some(c) => {
+                let _ = write!(
+                    o,
+                    "checked (intervals in samples):\n```stl\n{}\n```\n\nscale {}{}\n",
+                    c.formula,
+                    c.scale,
+                    if c.scale_inferred { " (inferred)" } else { "" }
+                );
+            }
+            None => {
+                let _ = writeln!(o, "\n*no checked form: this spec has errors*");
+            }
+        },
     }
     let users = users(a, d);
     if !users.is_empty() {

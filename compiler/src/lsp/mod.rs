@@ -8,11 +8,13 @@
 //! - [`server`]: the message loop, initialisation, shutdown and dispatch;
 //! - [`document`]: open documents, full and incremental sync, UTF-16 positions;
 //! - [`analysis`]: check, parse and index one version of a document;
+//! - [`checked`]: the checked form of each spec, even when the file has other errors;
 //! - [`diagnostics`]: compiler diagnostics as LSP diagnostics;
 //! - [`hover`], [`completion`], [`navigation`], [`symbols`]: the features;
 //! - formatting is [`crate::format`], shared with `stlc fmt`.
 
 pub mod analysis;
+pub mod checked;
 pub mod completion;
 pub mod diagnostics;
 pub mod document;
