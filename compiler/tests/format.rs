@@ -180,3 +180,75 @@ fn stlc_fmt_rewrites_checks_and_refuses_syntax_errors() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A small deterministic generator (xorshift), so failures reproduce.
+struct Rng(u64);
+
+impl Rng {
+    fn below(&mut self, n: usize) -> usize {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 % n as u64) as usize
+    }
+}
+
+/// `src` with random whitespace, line breaks and comments added between its tokens.
+fn perturb(src: &str, rng: &mut Rng) -> String {
+    const EXTRA: &[&str] = &[
+        "",
+        "",
+        "",
+        " ",
+        "  ",
+        "\t",
+        "\n",
+        "\n\n\n",
+        "\r\n",
+        " // note φ ≤ 1\n",
+        "\n// own line\n",
+    ];
+    let (tokens, _) = stlc_grammar::lexer::lex(src);
+    let mut out = String::new();
+    let mut prev = 0;
+    for (s, _, e) in tokens {
+        out.push_str(&src[prev..s]);
+        out.push_str(EXTRA[rng.below(EXTRA.len())]);
+        out.push_str(&src[s..e]);
+        prev = e;
+    }
+    out.push_str(&src[prev..]);
+    out
+}
+
+#[test]
+fn whitespace_and_comment_noise_formats_to_the_same_meaning() {
+    let mut rng = Rng(0x0ddb_a11c_0ffe_e123);
+    for path in task_files("tasks") {
+        let src = std::fs::read_to_string(&path).unwrap();
+        let dir = path.parent();
+        // The meaning, without the specs' source text (which holds the added noise).
+        let meaning = |t: &stlc_compiler::hir::Task| {
+            let mut j = show::json(t);
+            for spec in j["specs"].as_array_mut().unwrap() {
+                spec.as_object_mut().unwrap().remove("source");
+            }
+            j
+        };
+        let want = meaning(&check_source(&src, dir).task.unwrap());
+        for _ in 0..150 {
+            let noisy = perturb(&src, &mut rng);
+            let once = format_source(&noisy)
+                .unwrap_or_else(|e| panic!("{}: {e}\n{noisy}", path.display()));
+            assert_eq!(
+                format_source(&once).unwrap(),
+                once,
+                "not idempotent:\n{noisy}"
+            );
+            assert_eq!(comments(&noisy), comments(&once), "comments:\n{noisy}");
+            let task = check_source(&once, dir).task.expect("still checks");
+            assert_eq!(meaning(&task), want, "{}", path.display());
+            assert!(!once.contains(" \n") && once.ends_with('\n') && !once.ends_with("\n\n"));
+        }
+    }
+}
