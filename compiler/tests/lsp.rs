@@ -883,3 +883,58 @@ fn stale_out_of_order_and_out_of_range_edits_never_crash() {
     }
     assert_eq!(c.finish(), Exit::Clean);
 }
+
+#[test]
+fn pathological_documents_get_answers() {
+    let mut c = Client::start(vscode_like());
+    let deep = format!(
+        "task t {{\n  signal d: scalar = obs.x\n  spec s = {}d < 1{}\n}}\n",
+        "always (".repeat(400),
+        ")".repeat(400)
+    );
+    let docs = [
+        String::new(),
+        "// only a comment φ".to_string(),
+        "(".repeat(50_000),
+        "{".repeat(50_000),
+        "task t { ".to_string() + &"spec s = x < 1 ".repeat(20_000),
+        deep,
+        "x".repeat(1_000_000),
+        "task t { \u{0} \u{feff} \"unterminated\n spec s = φ }".to_string(),
+    ];
+    for (i, text) in docs.iter().enumerate() {
+        let uri = format!("untitled:patho{i}.task");
+        let t = Instant::now();
+        let diags = c.open(&uri, text);
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "document {i} took {:?}",
+            t.elapsed()
+        );
+        assert!(diags.len() <= text.len() + 1);
+        let end = text.len();
+        for method in [
+            "textDocument/hover",
+            "textDocument/completion",
+            "textDocument/definition",
+        ] {
+            let r = c.request(method, at(&uri, text, end));
+            assert!(r.error.is_none(), "{method} on document {i}: {:?}", r.error);
+        }
+        let r = c.request(
+            "textDocument/formatting",
+            json!({ "textDocument": { "uri": uri }, "options": { "tabSize": 2, "insertSpaces": true } }),
+        );
+        assert!(r.error.is_none(), "formatting document {i}: {:?}", r.error);
+        let r = c.request(
+            "textDocument/documentSymbol",
+            json!({ "textDocument": { "uri": uri } }),
+        );
+        assert!(r.error.is_none());
+        c.notify(
+            "textDocument/didClose",
+            json!({ "textDocument": { "uri": uri } }),
+        );
+    }
+    assert_eq!(c.finish(), Exit::Clean);
+}

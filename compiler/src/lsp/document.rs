@@ -13,18 +13,25 @@ use lsp_types::{Position, Range, TextDocumentContentChangeEvent, Uri};
 use super::analysis::Analysis;
 
 /// Line starts of a text, for offset ↔ position conversion. Lines end at `\n`, `\r\n`
-/// or a lone `\r`, as the protocol defines them.
+/// or a lone `\r`, as the protocol defines them. Non-ASCII characters are recorded per
+/// line, so converting an offset costs a binary search, not a walk along the line (a
+/// document may be one very long line).
 #[derive(Debug, Clone)]
 pub struct LineIndex {
     /// Byte offset where each line starts.
     starts: Vec<usize>,
     len: usize,
+    /// For lines with non-ASCII characters: each such character's byte offset, and the
+    /// running total of (UTF-8 bytes − UTF-16 units) up to and including it.
+    wide: std::collections::HashMap<usize, Vec<(usize, usize)>>,
 }
 
 impl LineIndex {
     pub fn new(text: &str) -> LineIndex {
         let bytes = text.as_bytes();
         let mut starts = vec![0];
+        let mut wide: std::collections::HashMap<usize, Vec<(usize, usize)>> =
+            std::collections::HashMap::new();
         let mut i = 0;
         while i < bytes.len() {
             match bytes[i] {
@@ -35,6 +42,15 @@ impl LineIndex {
                     }
                     starts.push(i + 1);
                 }
+                b if b >= 0x80 => {
+                    let c = text[i..].chars().next().expect("char boundary");
+                    let extra = c.len_utf8() - c.len_utf16();
+                    let line = wide.entry(starts.len() - 1).or_default();
+                    let total = line.last().map_or(0, |w| w.1) + extra;
+                    line.push((i, total));
+                    i += c.len_utf8();
+                    continue;
+                }
                 _ => {}
             }
             i += 1;
@@ -42,6 +58,7 @@ impl LineIndex {
         LineIndex {
             starts,
             len: text.len(),
+            wide,
         }
     }
 
@@ -76,8 +93,15 @@ impl LineIndex {
         };
         // An offset between `\r` and `\n` belongs to the end of the line.
         let start = self.starts[line];
-        let character: usize = text[start..offset].chars().map(char::len_utf16).sum();
-        Position::new(line as u32, character as u32)
+        let adjust = self.wide.get(&line).map_or(0, |w| {
+            let k = w.partition_point(|(o, _)| *o < offset);
+            if k == 0 {
+                0
+            } else {
+                w[k - 1].1
+            }
+        });
+        Position::new(line as u32, (offset - start - adjust) as u32)
     }
 
     pub fn range(&self, text: &str, span: stlc_grammar::Span) -> Range {
@@ -96,8 +120,11 @@ impl LineIndex {
         }
         let start = self.starts[line];
         let end = self.line_end(text, line);
-        let mut units = 0usize;
         let want = pos.character as usize;
+        if !self.wide.contains_key(&line) {
+            return (start + want).min(end);
+        }
+        let mut units = 0usize;
         for (i, c) in text[start..end].char_indices() {
             if units >= want {
                 return start + i;
@@ -301,6 +328,47 @@ mod tests {
         // Offsets inside a character move back to its start.
         let phi = text.find('φ').unwrap();
         assert_eq!(idx.position(text, phi + 1), idx.position(text, phi));
+    }
+
+    #[test]
+    fn positions_agree_with_a_walk_along_the_text() {
+        let pieces = ["a", "φ", "𝄞", "\n", "\r\n", "\r", "≤", "bc"];
+        let mut seed = 0x1234_5678_9abc_def1u64;
+        for _ in 0..200 {
+            let mut text = String::new();
+            for _ in 0..(seed % 40) {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                text.push_str(pieces[(seed % pieces.len() as u64) as usize]);
+            }
+            let idx = LineIndex::new(&text);
+            // The walk: line and UTF-16 column of every character boundary.
+            let (mut line, mut col) = (0u32, 0u32);
+            let mut chars = text.char_indices().peekable();
+            let mut expect = vec![];
+            while let Some((o, c)) = chars.next() {
+                expect.push((o, Position::new(line, col)));
+                if c == '\n' || (c == '\r' && chars.peek().map(|x| x.1) != Some('\n')) {
+                    line += 1;
+                    col = 0;
+                } else if c != '\r' {
+                    col += c.len_utf16() as u32;
+                } else {
+                    col += 1;
+                }
+            }
+            expect.push((text.len(), Position::new(line, col)));
+            for (o, p) in expect {
+                assert_eq!(idx.position(&text, o), p, "{text:?} at {o}");
+                let between_cr_lf = o > 0
+                    && text.as_bytes()[o - 1] == b'\r'
+                    && text.as_bytes().get(o) == Some(&b'\n');
+                if !between_cr_lf {
+                    assert_eq!(idx.offset(&text, p), o, "{text:?} at {p:?}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -84,6 +84,8 @@ pub struct Index {
     pub env: Option<EnvRef>,
     /// Blocks by keyword span and whole span.
     pub blocks: Vec<(BlockKind, Span, Span)>,
+    /// The first declaration of each name.
+    by_name: std::collections::HashMap<String, usize>,
 }
 
 /// What is under the cursor.
@@ -147,6 +149,9 @@ impl Index {
             }
         }
         // Uses, resolved against every declaration (the first of a name wins).
+        for (i, d) in ix.decls.iter().enumerate() {
+            ix.by_name.entry(d.name.clone()).or_insert(i);
+        }
         let mut owner = 0;
         for item in &task.items {
             match item {
@@ -226,7 +231,7 @@ impl Index {
     }
 
     pub fn decl_named(&self, name: &str) -> Option<usize> {
-        self.decls.iter().position(|d| d.name == name)
+        self.by_name.get(name).copied()
     }
 
     /// The innermost indexed thing at `offset` (a cursor right after a name counts).
