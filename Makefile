@@ -53,10 +53,11 @@ test: build develop
 	cargo clippy --locked --workspace --all-targets -- -D warnings
 	cargo test --locked --workspace
 	$(VENV)/bin/stlc check $(TASKS)
-	$(VENV)/bin/ruff check python tests/python
-	$(VENV)/bin/ruff format --check python tests/python
+	$(VENV)/bin/ruff check python tests/python tests/lsp
+	$(VENV)/bin/ruff format --check python tests/python tests/lsp
 	$(VENV)/bin/mypy python/stlc tests/python --ignore-missing-imports
 	$(PY) -m pytest -q -p no:cacheprovider tests/python
+	$(PY) -m pytest -q -p no:cacheprovider tests/lsp
 
 bench:
 	cargo bench -p stlc-compiler --bench check

@@ -62,6 +62,52 @@ pub fn lower_formula(f: &AdHocFormula, optimize: bool) -> Program {
     l.b.finish()
 }
 
+/// The robustness expression of one node as text (a tree: shared nodes print at each
+/// use). Predicates show as their robustness, e.g. `eventually (0.2 - d)`.
+pub fn node_text(p: &Program, n: NodeId) -> String {
+    use stlc_runtime::Op;
+    let t = |c: &NodeId| node_text(p, *c);
+    let list = |v: &[NodeId]| {
+        v.iter()
+            .map(|c| node_text(p, *c))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let num = |x: f64| {
+        if x.is_infinite() {
+            if x > 0.0 {
+                "inf".to_string()
+            } else {
+                "-inf".to_string()
+            }
+        } else {
+            format!("{x}")
+        }
+    };
+    let bound = |h: &Option<u64>| h.map_or("inf)".to_string(), |h| format!("{h}]"));
+    match &p.nodes[n as usize] {
+        Op::Const(c) => num(*c),
+        Op::Input(c) | Op::BoolInput(c) => p.inputs[*c as usize].name.clone(),
+        Op::Neg(a) => format!("-{}", t(a)),
+        Op::Add(a, b) => format!("({} + {})", t(a), t(b)),
+        Op::Sub(a, b) => format!("({} - {})", t(a), t(b)),
+        Op::Mul(a, b) => format!("({} * {})", t(a), t(b)),
+        Op::Div(a, b) => format!("({} / {})", t(a), t(b)),
+        Op::Abs(a) => format!("abs({})", t(a)),
+        Op::Min(v) => format!("min({})", list(v)),
+        Op::Max(v) => format!("max({})", list(v)),
+        Op::Norm(v) => format!("norm({})", list(v)),
+        Op::Dot(a, b) => format!("dot(({}), ({}))", list(a), list(b)),
+        Op::FirstTime(a) => format!("first_time({} >= 0)", t(a)),
+        Op::Always(w, a) => format!("always{w} {}", t(a)),
+        Op::Eventually(w, a) => format!("eventually{w} {}", t(a)),
+        Op::Historically(w, a) => format!("historically{w} {}", t(a)),
+        Op::Once(w, a) => format!("once{w} {}", t(a)),
+        Op::Until(h, a, b) => format!("({} until[0, {} {})", t(a), bound(h), t(b)),
+        Op::Since(h, a, b) => format!("({} since[0, {} {})", t(a), bound(h), t(b)),
+    }
+}
+
 fn window(w: &Window) -> RtWindow {
     RtWindow::new(w.lo, w.hi)
 }
