@@ -391,7 +391,10 @@ fn hovers() {
     assert!(h.contains("eventually[0, 50] (d <= 0.2)"), "{h}");
     assert!(h.contains("scale 0.2 (inferred)"), "{h}");
     // And as optimised: the robustness expression of the IR.
-    assert!(h.contains("optimised:") && h.contains("eventually[0, 50] (0.2 - d)"), "{h}");
+    assert!(
+        h.contains("optimised:") && h.contains("eventually[0, 50] (0.2 - d)"),
+        "{h}"
+    );
     // A hyperparameter: meaning, range, default; the hover covers the key.
     let off = TASK.find("gamma").unwrap();
     let hv = c.result("textDocument/hover", at(uri, TASK, off + 2));
