@@ -2,6 +2,7 @@
 //! diagnostics for every mistake. One front end serves the CLI, the language server and
 //! the Python module.
 
+pub mod bindings;
 pub mod check;
 pub mod codes;
 pub mod config;

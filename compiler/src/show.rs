@@ -150,6 +150,17 @@ fn konst(c: &Const) -> String {
     }
 }
 
+/// A setting as a JSON value (numbers, booleans and strings as themselves).
+fn const_json(c: &Const) -> serde_json::Value {
+    match c {
+        Const::Num(x) if x.is_finite() => json!(x),
+        Const::Bool(b) => json!(b),
+        Const::Str(s) | Const::Sym(s) => json!(s),
+        Const::List(v) => v.iter().map(const_json).collect(),
+        other => json!(konst(other)),
+    }
+}
+
 fn frontier(f: FrontierUpdate) -> String {
     match f {
         FrontierUpdate::Replace => "replace".into(),
@@ -279,7 +290,9 @@ pub fn json(task: &Task) -> serde_json::Value {
                 crate::envs::ActionSpace::Box(k) => json!({"type": "box", "size": k}),
                 crate::envs::ActionSpace::Discrete(k) => json!({"type": "discrete", "size": k}),
             },
-            "options": task.env.options.iter().map(|(k, v)| (k.clone(), json!(konst(v)))).collect::<serde_json::Map<_, _>>(),
+            "options": task.env.options.iter().map(|(k, v)| (k.clone(), const_json(v))).collect::<serde_json::Map<_, _>>(),
+            "terminates_on_success": s.terminates_on_success,
+            "success": s.success,
             "fields": s.fields.iter().map(|f| json!({
                 "name": f.name,
                 "type": f.ty.to_string(),

@@ -8,8 +8,13 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 
-use stlc_compiler::{compile_formula, ir, render, types::Ty, Diagnostic, SourceFile};
-use stlc_runtime::{evaluate, Program, Trace};
+use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError};
+use stlc_compiler::{
+    bindings, check_source, compile_formula, hir, ir, render, show, types::Ty, Diagnostic,
+    SourceFile,
+};
+use stlc_runtime::{evaluate, normalize, prefix_robustness, Monitor, Program, Trace};
 
 pyo3::create_exception!(stlc, CompileError, PyValueError, "A task or formula does not compile; `diagnostics` holds the structured diagnostics and `rendered` the text with line:col.");
 
@@ -157,11 +162,323 @@ fn _check_array(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<()> {
     Ok(())
 }
 
+/// A checked task: its specs lowered once to the optimised program.
+#[pyclass(module = "stlc", frozen, name = "_Task")]
+struct PyTask {
+    task: hir::Task,
+    program: Program,
+}
+
+fn task_from_source(
+    py: Python<'_>,
+    name: &str,
+    text: &str,
+    base: Option<&std::path::Path>,
+) -> PyResult<PyTask> {
+    let out = check_source(text, base);
+    let file = SourceFile::new(name, text);
+    match out.task {
+        Some(task) => {
+            let program = ir::lower_task(&task, true);
+            Ok(PyTask { task, program })
+        }
+        None => Err(compile_error(py, &file, &out.diagnostics)),
+    }
+}
+
+/// `_load(path)`: reads and checks a task file.
+#[pyfunction]
+fn _load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<PyTask> {
+    let file = stlc_compiler::load(&path).map_err(|e| match &e {
+        stlc_compiler::LoadError::Io(_, io) if io.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err((
+                2,
+                "No such file or directory",
+                path.display().to_string(),
+            ))
+        }
+        other => PyOSError::new_err(other.to_string()),
+    })?;
+    let dir = path.parent().map(|p| {
+        if p.as_os_str().is_empty() {
+            std::path::Path::new(".")
+        } else {
+            p
+        }
+    });
+    task_from_source(py, &file.name, &file.text, dir)
+}
+
+/// `_compile(source, name, base_dir)`: checks a task given as text.
+#[pyfunction]
+#[pyo3(signature = (source, name, base_dir=None))]
+fn _compile(
+    py: Python<'_>,
+    source: &str,
+    name: &str,
+    base_dir: Option<std::path::PathBuf>,
+) -> PyResult<PyTask> {
+    task_from_source(py, name, source, base_dir.as_deref())
+}
+
+fn value_err(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+#[pymethods]
+impl PyTask {
+    /// The resolved task as JSON (the `stlc show --format json` document).
+    fn describe(&self) -> String {
+        show::json(&self.task).to_string()
+    }
+
+    /// Program input columns (signal names, vector components as `v[i]`).
+    fn input_names(&self) -> Vec<String> {
+        self.program.inputs.iter().map(|i| i.name.clone()).collect()
+    }
+
+    fn spec_names(&self) -> Vec<String> {
+        self.task.specs.iter().map(|s| s.name.clone()).collect()
+    }
+
+    /// The optimised program, one node per line.
+    fn ir(&self) -> String {
+        self.program.to_string()
+    }
+
+    /// The observation fields the signal bindings read.
+    fn fields_read(&self) -> Vec<String> {
+        bindings::fields_read(&self.task)
+    }
+
+    /// ρ(φ, τ, 0) of every spec.
+    fn robustness<'py>(
+        &self,
+        py: Python<'py>,
+        names: Vec<String>,
+        arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        is_bool: Vec<bool>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let cols = columns(&names, &arrays, &is_bool)?;
+        let signals = run(py, &self.program, &cols)?;
+        Ok(PyArray1::from_vec(
+            py,
+            signals.iter().map(|s| s[0]).collect(),
+        ))
+    }
+
+    /// The whole robustness signal of one spec.
+    fn robustness_signal<'py>(
+        &self,
+        py: Python<'py>,
+        names: Vec<String>,
+        arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        is_bool: Vec<bool>,
+        spec: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let Some(k) = self.task.specs.iter().position(|s| s.name == spec) else {
+            let known = self.spec_names().join(", ");
+            return Err(PyValueError::new_err(format!(
+                "task `{}` has no spec `{spec}`; its specs are {known}",
+                self.task.name
+            )));
+        };
+        let cols = columns(&names, &arrays, &is_bool)?;
+        let mut signals = run(py, &self.program, &cols)?;
+        Ok(PyArray1::from_vec(py, signals.swap_remove(k)))
+    }
+
+    /// p_t = ρ(φ, τ[0..=t], 0) for every spec (rows) and t (columns).
+    fn prefix_robustness<'py>(
+        &self,
+        py: Python<'py>,
+        names: Vec<String>,
+        arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        is_bool: Vec<bool>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let cols = columns(&names, &arrays, &is_bool)?;
+        let len = cols.len.unwrap_or(0);
+        if len == 0 {
+            return Err(PyValueError::new_err(
+                "the trace is empty: robustness needs at least one sample",
+            ));
+        }
+        let program = &self.program;
+        let lookup = |name: &str| {
+            cols.cols
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, c)| c.as_ref())
+        };
+        let trace = if program.inputs.is_empty() {
+            Trace::empty_columns(len)
+        } else {
+            Trace::from_lookup(program, lookup).map_err(value_err)?
+        };
+        let rows = py.detach(|| prefix_robustness(program, &trace));
+        let flat: Vec<f64> = rows.concat();
+        let arr = PyArray1::from_vec(py, flat);
+        arr.reshape([rows.len(), len])
+    }
+
+    /// Normalised robustness Δ·tanh(ρ/scale) (or the piecewise-linear map), per spec.
+    fn normalize<'py>(
+        &self,
+        py: Python<'py>,
+        raw: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let raw = raw.as_slice()?;
+        if raw.len() != self.task.specs.len() {
+            return Err(PyValueError::new_err(format!(
+                "expected {} values (one per spec), got {}",
+                self.task.specs.len(),
+                raw.len()
+            )));
+        }
+        let l = &self.task.learn;
+        let out = raw
+            .iter()
+            .zip(&self.task.specs)
+            .map(|(r, s)| normalize(*r, s.scale, l.delta, l.normalize))
+            .collect();
+        Ok(PyArray1::from_vec(py, out))
+    }
+
+    /// The task's signals from observation fields over T samples.
+    fn signals_from_obs<'py>(
+        &self,
+        py: Python<'py>,
+        names: Vec<String>,
+        arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
+    ) -> PyResult<Vec<(String, Bound<'py, PyArrayDyn<f64>>)>> {
+        let mut fields: Vec<(String, bindings::Columns)> = Vec::new();
+        for (name, arr) in names.iter().zip(&arrays) {
+            let shape = arr.shape().to_vec();
+            let view = arr.as_array();
+            let cols =
+                match shape.len() {
+                    1 => vec![view.iter().copied().collect()],
+                    2 => (0..shape[1])
+                        .map(|j| (0..shape[0]).map(|i| view[[i, j]]).collect())
+                        .collect(),
+                    _ => return Err(PyValueError::new_err(format!(
+                        "observation field `{name}` has shape {shape:?}; expected (T,) or (T, k)"
+                    ))),
+                };
+            fields.push((name.clone(), bindings::Columns(cols)));
+        }
+        let values = bindings::compute_signals(&self.task, |n| {
+            fields.iter().find(|(f, _)| f == n).map(|(_, c)| c)
+        })
+        .map_err(value_err)?;
+        let mut out = Vec::new();
+        for (sig, v) in self.task.signals.iter().zip(values) {
+            let t = v.0.first().map_or(0, Vec::len);
+            let arr = if matches!(sig.ty, Ty::Vec(_)) {
+                let k = v.0.len();
+                let mut flat = vec![0.0; t * k];
+                for (j, c) in v.0.iter().enumerate() {
+                    for (i, x) in c.iter().enumerate() {
+                        flat[i * k + j] = *x;
+                    }
+                }
+                PyArray1::from_vec(py, flat)
+                    .reshape(vec![t, k])?
+                    .to_dyn()
+                    .clone()
+            } else {
+                PyArray1::from_vec(py, v.0.into_iter().next().unwrap_or_default())
+                    .to_dyn()
+                    .clone()
+            };
+            out.push((sig.name.clone(), arr));
+        }
+        Ok(out)
+    }
+
+    /// A fresh online monitor over the task's specs.
+    fn monitor(&self) -> PyMonitor {
+        PyMonitor {
+            inner: Monitor::new(self.program.clone()),
+        }
+    }
+}
+
+/// The online monitor (see `stlc_runtime::Monitor`); inputs in `Task.input_names()` order.
+#[pyclass(module = "stlc", name = "_Monitor")]
+struct PyMonitor {
+    inner: Monitor,
+}
+
+#[pymethods]
+impl PyMonitor {
+    /// One sample: one value per input column.
+    fn push(&mut self, values: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let v = values.as_slice()?;
+        let need = self.inner.program().inputs.len();
+        if v.len() != need {
+            return Err(PyValueError::new_err(format!(
+                "expected {need} values (one per input), got {}",
+                v.len()
+            )));
+        }
+        self.inner.push(v).map_err(value_err)
+    }
+
+    /// A chunk: shape (inputs, k), one row per input column.
+    fn push_many(&mut self, py: Python<'_>, chunk: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        let shape = chunk.shape().to_vec();
+        let need = self.inner.program().inputs.len();
+        if shape[0] != need {
+            return Err(PyValueError::new_err(format!(
+                "expected {need} rows (one per input), got {}",
+                shape[0]
+            )));
+        }
+        let data = chunk.as_slice()?;
+        let k = shape[1];
+        let rows: Vec<&[f64]> = (0..need).map(|j| &data[j * k..(j + 1) * k]).collect();
+        let inner = &mut self.inner;
+        py.detach(|| inner.push_many(&rows)).map_err(value_err)
+    }
+
+    /// Newly final values of every spec.
+    fn verdicts<'py>(&mut self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f64>>> {
+        (0..self.inner.program().roots.len())
+            .map(|r| PyArray1::from_vec(py, self.inner.verdicts(r)))
+            .collect()
+    }
+
+    /// Current values of every spec for the trace so far.
+    fn current<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f64>>> {
+        (0..self.inner.program().roots.len())
+            .map(|r| PyArray1::from_slice(py, self.inner.current(r)))
+            .collect()
+    }
+
+    fn finish(&mut self) {
+        self.inner.finish();
+    }
+
+    /// Each spec's delay in samples (`None`: unbounded future).
+    fn delays(&self) -> Vec<Option<u64>> {
+        self.inner.delays().to_vec()
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+}
+
 #[pymodule]
 fn _stlc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CompileError", m.py().get_type::<CompileError>())?;
     m.add_function(wrap_pyfunction!(_robustness_signal, m)?)?;
     m.add_function(wrap_pyfunction!(_check_array, m)?)?;
+    m.add_function(wrap_pyfunction!(_load, m)?)?;
+    m.add_function(wrap_pyfunction!(_compile, m)?)?;
+    m.add_class::<PyTask>()?;
+    m.add_class::<PyMonitor>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -15,7 +15,16 @@ import numpy.typing as npt
 
 from ._stlc import CompileError, __version__, _robustness_signal
 
-__all__ = ["CompileError", "robustness", "robustness_signal", "__version__"]
+__all__ = [
+    "CompileError",
+    "Monitor",
+    "Task",
+    "compile",
+    "load",
+    "robustness",
+    "robustness_signal",
+    "__version__",
+]
 
 ArrayLike = Union[npt.ArrayLike, "np.ndarray"]
 
@@ -66,3 +75,6 @@ def robustness_signal(formula: str, signals: Mapping[str, ArrayLike], dt: float 
 def robustness(formula: str, signals: Mapping[str, ArrayLike], dt: float = 1.0) -> float:
     """ρ(φ, τ, 0): the robustness of the formula on the trace. See ``robustness_signal``."""
     return float(robustness_signal(formula, signals, dt)[0])
+
+
+from .task import Monitor, Task, compile, load  # noqa: E402  (task.py uses _columns above)

@@ -1,0 +1,298 @@
+"""Tasks: a checked `.task` file with its specs compiled, its settings as typed objects."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _stlc
+
+ArrayLike = Union[npt.ArrayLike, np.ndarray]
+Trace = Mapping[str, ArrayLike]
+
+
+@dataclass(frozen=True)
+class ObsField:
+    """One observation field of the environment schema."""
+
+    name: str
+    type: str
+    source_key: str | None
+    source_start: int | None
+    source_len: int | None
+    derived: bool
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    kind: str
+    id: str
+    options: dict[str, Any]
+    sample_period: float | None
+    episode_steps: int
+    goal_env: bool
+    terminates_on_success: bool
+    success: str
+    action_kind: str
+    action_size: int
+    fields: tuple[ObsField, ...]
+
+    def field(self, name: str) -> ObsField:
+        for f in self.fields:
+            if f.name == name:
+                return f
+        raise KeyError(f"environment `{self.id}` has no observation field `{name}`")
+
+
+@dataclass(frozen=True)
+class Signal:
+    name: str
+    type: str
+    binding: str
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    source: str
+    formula: str
+    scale: float
+    scale_inferred: bool
+
+
+@dataclass(frozen=True)
+class DemosConfig:
+    source: str
+    count: int
+    successful: int
+    expert_steps: int
+    seed: int
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    model: str
+    range: float
+    inputs: tuple[str, ...]
+    samples: int
+    sigma: float
+    epochs: int
+    lr: float
+
+
+@dataclass(frozen=True)
+class LearnConfig:
+    algo: str
+    her: bool
+    timesteps: int
+    cycles: int
+    net: tuple[int, ...]
+    lr: float
+    gamma: float
+    learning_starts: int
+    batch: int
+    tau: float
+    replay_size: int
+    n_steps: int
+    ent_coef: float
+    pga_lambda: float
+    pga_bonus: float
+    frontier: str
+    frontier_size: int
+    candidate_size: int
+    delta: float
+    normalize: str
+    tolerance: float
+    convergence: float
+    normalize_obs: bool
+    normalize_reward: bool
+    seed: int
+    eval_episodes: int
+    eval_seeds: tuple[int, ...]
+
+
+def _columns(signals: Trace) -> tuple[list[str], list[np.ndarray], list[bool]]:
+    from . import _columns as columns
+
+    return columns(signals)
+
+
+class Monitor:
+    """Online monitor over a task's specs: `push` one sample, `push_many` a chunk.
+
+    A spec's robustness at time t is final once sample t + H has arrived, H its delay
+    (`delays`); past-time specs are exact at once. `verdicts()` returns the newly final
+    values, `current()` the values for the trace so far, `finish()` closes the trace.
+    """
+
+    def __init__(self, task: Task) -> None:
+        self._m = task._t.monitor()
+        self._inputs = task._t.input_names()
+        self._specs = task._t.spec_names()
+        self._buf = np.zeros(len(self._inputs))
+
+    @property
+    def inputs(self) -> list[str]:
+        """Input columns, in the order `push_values` expects (vector components as `v[i]`)."""
+        return list(self._inputs)
+
+    def push(self, sample: Mapping[str, Any]) -> None:
+        """One sample: signal name -> value (a float, or a length-k array for a vector)."""
+        for i, name in enumerate(self._inputs):
+            base, _, comp = name.partition("[")
+            if base not in sample:
+                raise ValueError(f"signal `{base}` is missing from the sample")
+            v = sample[base]
+            self._buf[i] = float(np.asarray(v, dtype=np.float64).reshape(-1)[int(comp[:-1])] if comp else v)
+        self._m.push(self._buf)
+
+    def push_values(self, values: ArrayLike) -> None:
+        """One sample as numbers in `inputs` order (the fast path)."""
+        self._m.push(np.ascontiguousarray(values, dtype=np.float64))
+
+    def push_many(self, chunk: Mapping[str, ArrayLike]) -> None:
+        """A chunk of samples: signal name -> (k,) or (k, width) array."""
+        rows = []
+        for name in self._inputs:
+            base, _, comp = name.partition("[")
+            if base not in chunk:
+                raise ValueError(f"signal `{base}` is missing from the chunk")
+            a = np.asarray(chunk[base], dtype=np.float64)
+            rows.append(a[:, int(comp[:-1])] if comp else a)
+        if not rows:
+            raise ValueError("this task's specs read no signal")
+        self._m.push_many(np.ascontiguousarray(np.stack(rows)))
+
+    def push_many_values(self, chunk: np.ndarray) -> None:
+        """A chunk as an (inputs, k) float64 array (the fast path)."""
+        self._m.push_many(np.ascontiguousarray(chunk, dtype=np.float64))
+
+    def verdicts(self) -> dict[str, np.ndarray]:
+        return dict(zip(self._specs, self._m.verdicts()))
+
+    def current(self) -> dict[str, np.ndarray]:
+        return dict(zip(self._specs, self._m.current()))
+
+    def finish(self) -> None:
+        self._m.finish()
+
+    def delays(self) -> dict[str, int | None]:
+        return dict(zip(self._specs, self._m.delays()))
+
+    def __len__(self) -> int:
+        return len(self._m)
+
+
+class Task:
+    """A checked task. Build one with `stlc.load(path)` or `stlc.compile(source)`."""
+
+    def __init__(self, inner: Any) -> None:
+        self._t = inner
+        d = json.loads(inner.describe())
+        self._doc = d
+        self.name: str = d["name"]
+        e = d["env"]
+        self.env = EnvSpec(
+            kind=e["kind"],
+            id=e["id"],
+            options=dict(e["options"]),
+            sample_period=e["sample_period"],
+            episode_steps=e["episode_steps"],
+            goal_env=e["goal_env"],
+            terminates_on_success=e["terminates_on_success"],
+            success=e["success"],
+            action_kind=e["action"]["type"],
+            action_size=e["action"]["size"],
+            fields=tuple(
+                ObsField(
+                    name=f["name"],
+                    type=f["type"],
+                    source_key=f["source"].get("key") if isinstance(f["source"], dict) else None,
+                    source_start=f["source"].get("start") if isinstance(f["source"], dict) else None,
+                    source_len=f["source"].get("len") if isinstance(f["source"], dict) else None,
+                    derived=f["source"] == "derived",
+                )
+                for f in e["fields"]
+            ),
+        )
+        self.signals = tuple(Signal(s["name"], s["type"], s["binding"]) for s in d["signals"])
+        self.specs = tuple(
+            Spec(s["name"], s["source"], s["formula"], s["scale"], s["scale_inferred"]) for s in d["specs"]
+        )
+        dm = d["demos"]
+        self.demos = DemosConfig(dm["source"], dm["count"], dm["successful"], dm["expert_steps"], dm["seed"])
+        r = d["reward"]
+        self.reward = RewardConfig(
+            r["model"], r["range"], tuple(r["inputs"]), r["samples"], r["sigma"], r["epochs"], r["lr"]
+        )
+        lr = dict(d["learn"])
+        lr["net"] = tuple(lr["net"])
+        lr["eval_seeds"] = tuple(lr["eval_seeds"])
+        self.learn = LearnConfig(**lr)
+
+    def __repr__(self) -> str:
+        specs = ", ".join(s.name for s in self.specs)
+        return f"<stlc.Task {self.name}: {self.env.kind} {self.env.id!r}, specs {specs}>"
+
+    @property
+    def spec_names(self) -> list[str]:
+        return [s.name for s in self.specs]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved task (what `stlc show --format json` prints)."""
+        return json.loads(json.dumps(self._doc))
+
+    def ir(self) -> str:
+        """The optimised program of the specs (`stlc check --emit ir`)."""
+        return str(self._t.ir())
+
+    def robustness(self, trace: Trace, normalized: bool = False) -> np.ndarray:
+        """ρ(φ, τ, 0) of every spec (in `spec_names` order); normalised into [−Δ, Δ] with
+        `normalized=True`. `trace` maps each signal the specs read to its samples."""
+        raw = self._t.robustness(*_columns(trace))
+        return self._t.normalize(raw) if normalized else raw
+
+    def normalize(self, raw: ArrayLike) -> np.ndarray:
+        """Each spec's normalised robustness, from raw values (one per spec)."""
+        return self._t.normalize(np.ascontiguousarray(raw, dtype=np.float64))
+
+    def robustness_signal(self, trace: Trace, spec: str) -> np.ndarray:
+        """The whole robustness signal of one spec."""
+        return self._t.robustness_signal(*_columns(trace), spec)
+
+    def prefix_robustness(self, trace: Trace) -> np.ndarray:
+        """p_t = ρ(φ, τ[0..=t], 0): shape (specs, T)."""
+        return self._t.prefix_robustness(*_columns(trace))
+
+    def signals_from_obs(self, fields: Mapping[str, ArrayLike]) -> dict[str, np.ndarray]:
+        """The task's signals over T samples from observation fields ((T,) or (T, k) arrays)."""
+        names = list(fields)
+        arrays = [np.ascontiguousarray(fields[n], dtype=np.float64) for n in names]
+        return dict(self._t.signals_from_obs(names, arrays))
+
+    @property
+    def fields_read(self) -> list[str]:
+        """The observation fields the signal bindings read."""
+        return list(self._t.fields_read())
+
+    def monitor(self) -> Monitor:
+        return Monitor(self)
+
+
+def load(path: str | Path) -> Task:
+    """Reads and checks a `.task` file. Raises `FileNotFoundError` with the path, and
+    `CompileError` (a `ValueError`) carrying the diagnostics when it does not check."""
+    return Task(_stlc._load(Path(path)))
+
+
+def compile(source: str, name: str = "<string>", base_dir: str | Path | None = None) -> Task:
+    """Checks a task given as text. `base_dir` resolves relative paths (demo files)."""
+    if not isinstance(source, str):
+        raise TypeError(f"source must be a string, got {type(source).__name__}")
+    return Task(_stlc._compile(source, name, None if base_dir is None else Path(base_dir)))
