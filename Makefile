@@ -53,8 +53,8 @@ test: build develop
 	cargo clippy --locked --workspace --all-targets -- -D warnings
 	cargo test --locked --workspace
 	$(VENV)/bin/stlc check $(TASKS)
-	$(VENV)/bin/ruff check python tests/python tests/lsp
-	$(VENV)/bin/ruff format --check python tests/python tests/lsp
+	$(VENV)/bin/ruff check python tests/python tests/lsp benches
+	$(VENV)/bin/ruff format --check python tests/python tests/lsp benches
 	$(VENV)/bin/mypy python/stlc tests/python --ignore-missing-imports
 	$(PY) -m pytest -q -p no:cacheprovider tests/python
 	$(PY) -m pytest -q -p no:cacheprovider tests/lsp

@@ -69,7 +69,10 @@ def main() -> None:
     rng = np.random.default_rng(7)
     results: list[dict] = []
     print(f"stlc {stlc.__version__}, sentil {sentil.__version__}, rtamt 0.4.10; one core\n")
-    print(f"{'':2} {'N':>9} {'stlc M/s':>10} {'sentil M/s':>11} {'rtamt M/s':>10} {'vs sentil':>10} {'vs rtamt':>10}  rho(0) agrees")
+    print(
+        f"{'':2} {'N':>9} {'stlc M/s':>10} {'sentil M/s':>11} {'rtamt M/s':>10}"
+        f" {'vs sentil':>10} {'vs rtamt':>10}  rho(0) agrees"
+    )
     for key, src in FORMULAS.items():
         for n in sizes:
             x = rng.normal(0.3, 1.0, n)

@@ -382,3 +382,53 @@ proptest! {
         }
     }
 }
+
+/// A long stream: the monitor forgets settled samples (bounded memory) and still
+/// reports exactly the offline values, in order.
+#[test]
+fn long_stream_monitor_forgets_and_stays_exact() {
+    let f = compile_formula(
+        "always[2,30] (x > -1 -> once[0,7] (y > 0)) && eventually[0,5] (x < y)",
+        &signals(),
+        None,
+    )
+    .unwrap();
+    let p = lower_formula(&f, true);
+    let n = 300_000;
+    let mut seed = 7u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 33) % 1000) as f64 / 250.0 - 2.0
+    };
+    let x: Vec<f64> = (0..n).map(|_| next()).collect();
+    let y: Vec<f64> = (0..n).map(|_| next()).collect();
+    let cols: Vec<&[f64]> = p
+        .inputs
+        .iter()
+        .map(|i| {
+            if i.name == "x" {
+                x.as_slice()
+            } else {
+                y.as_slice()
+            }
+        })
+        .collect();
+    let offline = evaluate(&p, &Trace::new(&p, cols.clone()).unwrap()).remove(0);
+    let mut m = stlc_runtime::Monitor::new(p.clone());
+    let mut got = Vec::new();
+    for (k, start) in (0..n).step_by(997).enumerate() {
+        let end = (start + 997).min(n);
+        let part: Vec<&[f64]> = cols.iter().map(|c| &c[start..end]).collect();
+        m.push_many(&part).unwrap();
+        if k % 7 == 0 {
+            got.extend(m.verdicts(0));
+        }
+    }
+    m.finish();
+    got.extend(m.verdicts(0));
+    assert!(m.offset() > 0, "the monitor kept the whole stream");
+    assert_eq!(got.len(), n);
+    assert_eq!(got, offline);
+}

@@ -355,16 +355,17 @@ impl PyTask {
         for (name, arr) in names.iter().zip(&arrays) {
             let shape = arr.shape().to_vec();
             let view = arr.as_array();
-            let cols =
-                match shape.len() {
-                    1 => vec![view.iter().copied().collect()],
-                    2 => (0..shape[1])
-                        .map(|j| (0..shape[0]).map(|i| view[[i, j]]).collect())
-                        .collect(),
-                    _ => return Err(PyValueError::new_err(format!(
+            let cols = match shape.len() {
+                1 => vec![view.iter().copied().collect()],
+                2 => (0..shape[1])
+                    .map(|j| (0..shape[0]).map(|i| view[[i, j]]).collect())
+                    .collect(),
+                _ => {
+                    return Err(PyValueError::new_err(format!(
                         "observation field `{name}` has shape {shape:?}; expected (T,) or (T, k)"
-                    ))),
-                };
+                    )))
+                }
+            };
             fields.push((name.clone(), bindings::Columns(cols)));
         }
         let values = bindings::compute_signals(&self.task, |n| {
@@ -423,6 +424,19 @@ impl PyMonitor {
             )));
         }
         self.inner.push(v).map_err(value_err)
+    }
+
+    /// One sample as plain float arguments, one per input (the fastest path from Python).
+    #[pyo3(signature = (*values))]
+    fn push_floats(&mut self, values: Vec<f64>) -> PyResult<()> {
+        let need = self.inner.program().inputs.len();
+        if values.len() != need {
+            return Err(PyValueError::new_err(format!(
+                "expected {need} values (one per input), got {}",
+                values.len()
+            )));
+        }
+        self.inner.push(&values).map_err(value_err)
     }
 
     /// A chunk: shape (inputs, k), one row per input column.

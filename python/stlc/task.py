@@ -6,7 +6,7 @@ import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Union
+from typing import Any, Callable, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -136,6 +136,9 @@ class Monitor:
         self._inputs = task._t.input_names()
         self._specs = task._t.spec_names()
         self._buf = np.zeros(len(self._inputs))
+        # The fast path goes straight to Rust: `push_floats(x, y, ...)`, one float per
+        # input in `inputs` order.
+        self.push_floats: Callable[..., None] = self._m.push_floats
 
     @property
     def inputs(self) -> list[str]:

@@ -146,6 +146,27 @@ impl Incremental {
         Ok(())
     }
 
+    /// Forgets the first `k` samples (times shift down by k). Only sound when no value at
+    /// a time ≥ k will ever be recomputed from samples before k: the caller ([`Monitor`])
+    /// keeps the formulas' future and past horizons.
+    fn trim(&mut self, k: usize) {
+        let k = k.min(self.len);
+        if k == 0 {
+            return;
+        }
+        for c in &mut self.cols {
+            c.drain(..k);
+        }
+        for v in &mut self.vals {
+            let n = k.min(v.len());
+            v.drain(..n);
+        }
+        for d in &mut self.dirty {
+            *d = d.saturating_sub(k);
+        }
+        self.len -= k;
+    }
+
     /// Appends `rows` samples without a program input (constant formulas).
     pub fn extend_empty(&mut self, rows: usize) {
         self.extend_unchecked(&[], rows);
@@ -289,6 +310,34 @@ impl Incremental {
                 let x = &left[*a as usize];
                 let lo = to_usize(w.lo);
                 match w.hi {
+                    Some(hi)
+                        if self.need_end[i] == ALL
+                            && dc(a) >= old
+                            && prev == old
+                            && new - old <= 8 =>
+                    {
+                        // Streaming: only the new samples changed below, so each one
+                        // extends the windows that reach it — O(w) per sample, no pass
+                        // over a window's worth of values.
+                        let hi = to_usize(hi);
+                        let id = if is_min { MinAgg::ID } else { MaxAgg::ID };
+                        out.resize(end, id);
+                        for s in old..new.min(x.len()) {
+                            if s < lo {
+                                continue;
+                            }
+                            let v = x[s];
+                            let to = (s - lo).min(end.saturating_sub(1));
+                            for t in s.saturating_sub(hi)..=to {
+                                out[t] = if is_min {
+                                    MinAgg::op(out[t], v)
+                                } else {
+                                    MaxAgg::op(out[t], v)
+                                };
+                            }
+                        }
+                        old.saturating_sub(hi).min(end)
+                    }
                     Some(hi) => {
                         let hi = to_usize(hi);
                         let d = dc(a).saturating_sub(hi).min(prev).min(end);
@@ -590,6 +639,13 @@ pub struct Monitor {
     horizons: Vec<Option<u64>>,
     reported: Vec<usize>,
     finished: bool,
+    /// Samples to keep for recomputation (future plus past horizon of the whole
+    /// program); `None` when a horizon is unbounded, so the whole trace is kept.
+    retention: Option<usize>,
+    /// Samples forgotten so far: value k of `current()` is time `offset + k`.
+    offset: usize,
+    /// Final values moved out of forgotten samples before they were asked for.
+    pending: Vec<Vec<f64>>,
 }
 
 impl Monitor {
@@ -600,11 +656,26 @@ impl Monitor {
             .iter()
             .map(|r| program.future_horizon(r.node))
             .collect();
+        let future = program
+            .horizons()
+            .into_iter()
+            .try_fold(0u64, |m, h| h.map(|h| m.max(h)));
+        let past = program
+            .past_horizons()
+            .into_iter()
+            .try_fold(0u64, |m, h| h.map(|h| m.max(h)));
+        let retention = match (future, past) {
+            (Some(f), Some(p)) => usize::try_from(f.saturating_add(p).saturating_add(1)).ok(),
+            _ => None,
+        };
         Monitor {
             inc: Incremental::new(program, &vec![None; roots]),
             horizons,
             reported: vec![0; roots],
             finished: false,
+            retention,
+            offset: 0,
+            pending: vec![Vec::new(); roots],
         }
     }
 
@@ -626,18 +697,47 @@ impl Monitor {
     /// A chunk of samples: one slice per input, all of the same length.
     pub fn push_many(&mut self, chunk: &[&[f64]]) -> Result<(), TraceError> {
         self.finished = false;
-        self.inc.extend(chunk)
+        self.inc.extend(chunk)?;
+        self.forget_settled();
+        Ok(())
     }
 
+    /// Memory stays bounded for formulas with bounded horizons: samples older than the
+    /// horizons, whose values are final and reported, are dropped in large batches.
+    fn forget_settled(&mut self) {
+        let Some(keep) = self.retention else { return };
+        let len = self.inc.len();
+        if len < 2 * keep + 65_536 {
+            return;
+        }
+        // Everything before len − keep is final for every root (keep ≥ each delay).
+        let k = len - keep;
+        for r in 0..self.reported.len() {
+            let node = self.inc.program().roots[r].node;
+            let from = self.reported[r].min(k);
+            let values = &self.inc.values(node)[from..k];
+            self.pending[r].extend_from_slice(values);
+            self.reported[r] = self.reported[r].saturating_sub(k);
+        }
+        self.inc.trim(k);
+        self.offset += k;
+    }
+
+    /// Time of the first value `current()` returns (older samples were forgotten).
+    pub fn offset(&self) -> usize {
+        self.offset
+    }
+
+    /// Samples pushed so far.
     pub fn len(&self) -> usize {
-        self.inc.len()
+        self.offset + self.inc.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.inc.is_empty()
+        self.len() == 0
     }
 
-    /// How many leading values of root `r` are final.
+    /// How many leading retained values of root `r` are final.
     pub fn settled(&self, r: usize) -> usize {
         if self.finished {
             return self.inc.len();
@@ -652,12 +752,14 @@ impl Monitor {
     pub fn verdicts(&mut self, r: usize) -> Vec<f64> {
         let upto = self.settled(r);
         let node = self.inc.program().roots[r].node;
-        let v = self.inc.values(node)[self.reported[r]..upto].to_vec();
+        let mut v = std::mem::take(&mut self.pending[r]);
+        v.extend_from_slice(&self.inc.values(node)[self.reported[r]..upto]);
         self.reported[r] = upto;
         v
     }
 
-    /// The values of root `r` for the trace so far (the last ones may still change).
+    /// The values of root `r` for the retained part of the trace, from time
+    /// [`Monitor::offset`] on (the last ones may still change).
     pub fn current(&self, r: usize) -> &[f64] {
         let node = self.inc.program().roots[r].node;
         self.inc.values(node)
