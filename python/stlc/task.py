@@ -145,31 +145,62 @@ class Monitor:
         """Input columns, in the order `push_values` expects (vector components as `v[i]`)."""
         return list(self._inputs)
 
+    def _widths(self) -> dict[str, int]:
+        widths: dict[str, int] = {}
+        for name in self._inputs:
+            base, _, comp = name.partition("[")
+            widths[base] = max(widths.get(base, 0), int(comp[:-1]) + 1 if comp else 0)
+        return widths
+
+    def _value(self, name: str, v: Any, width: int, chunk: bool) -> np.ndarray:
+        try:
+            a = np.asarray(v, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"signal `{name}`: expected numbers, got {type(v).__name__}") from None
+        want: tuple[int, ...] = () if width == 0 else (width,)
+        if chunk:
+            if a.ndim != len(want) + 1 or a.shape[1:] != want:
+                shape = "(k,)" if width == 0 else f"(k, {width})"
+                raise ValueError(f"signal `{name}` has shape {a.shape}; expected {shape}")
+        elif a.shape != want and not (width == 0 and a.shape == (1,)):
+            raise ValueError(f"signal `{name}` has shape {a.shape}; expected {want or 'a number'}")
+        return a
+
     def push(self, sample: Mapping[str, Any]) -> None:
         """One sample: signal name -> value (a float, or a length-k array for a vector)."""
-        for i, name in enumerate(self._inputs):
-            base, _, comp = name.partition("[")
+        widths = self._widths()
+        values = {}
+        for base, width in widths.items():
             if base not in sample:
                 raise ValueError(f"signal `{base}` is missing from the sample")
-            v = sample[base]
-            self._buf[i] = float(np.asarray(v, dtype=np.float64).reshape(-1)[int(comp[:-1])] if comp else v)
+            values[base] = self._value(base, sample[base], width, chunk=False).reshape(-1)
+        for i, name in enumerate(self._inputs):
+            base, _, comp = name.partition("[")
+            self._buf[i] = values[base][int(comp[:-1]) if comp else 0]
         self._m.push(self._buf)
 
     def push_values(self, values: ArrayLike) -> None:
-        """One sample as numbers in `inputs` order (the fast path)."""
+        """One sample as numbers in `inputs` order."""
         self._m.push(np.ascontiguousarray(values, dtype=np.float64))
 
     def push_many(self, chunk: Mapping[str, ArrayLike]) -> None:
         """A chunk of samples: signal name -> (k,) or (k, width) array."""
+        widths = self._widths()
+        if not widths:
+            raise ValueError("this task's specs read no signal")
+        arrays = {}
+        for base, width in widths.items():
+            if base not in chunk:
+                raise ValueError(f"signal `{base}` is missing from the chunk")
+            arrays[base] = self._value(base, chunk[base], width, chunk=True)
+        lengths = {b: len(a) for b, a in arrays.items()}
+        if len(set(lengths.values())) > 1:
+            raise ValueError(f"the signals of a chunk must have the same length, got {lengths}")
         rows = []
         for name in self._inputs:
             base, _, comp = name.partition("[")
-            if base not in chunk:
-                raise ValueError(f"signal `{base}` is missing from the chunk")
-            a = np.asarray(chunk[base], dtype=np.float64)
+            a = arrays[base]
             rows.append(a[:, int(comp[:-1])] if comp else a)
-        if not rows:
-            raise ValueError("this task's specs read no signal")
         self._m.push_many(np.ascontiguousarray(np.stack(rows)))
 
     def push_many_values(self, chunk: np.ndarray) -> None:
@@ -276,7 +307,12 @@ class Task:
     def signals_from_obs(self, fields: Mapping[str, ArrayLike]) -> dict[str, np.ndarray]:
         """The task's signals over T samples from observation fields ((T,) or (T, k) arrays)."""
         names = list(fields)
-        arrays = [np.ascontiguousarray(fields[n], dtype=np.float64) for n in names]
+        arrays = []
+        for n in names:
+            try:
+                arrays.append(np.ascontiguousarray(fields[n], dtype=np.float64))
+            except (TypeError, ValueError):
+                raise ValueError(f"observation field `{n}`: expected numbers") from None
         return dict(self._t.signals_from_obs(names, arrays))
 
     @property

@@ -85,3 +85,35 @@ def test_nothing_crashes_the_interpreter(formula: str, signals: dict, dt: float)
         stlc.robustness_signal(formula, signals, dt)
     except (ValueError, TypeError):
         pass
+
+
+task_junk = st.dictionaries(
+    st.sampled_from(["hinge", "to_handle", "x", ""]),
+    st.one_of(
+        junk,
+        st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=6),
+        st.lists(st.lists(st.floats(), min_size=0, max_size=4), max_size=4),
+    ),
+    max_size=3,
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(trace=task_junk, spec=st.text(max_size=6))
+def test_task_methods_never_crash(trace: dict, spec: str) -> None:
+    from pathlib import Path
+
+    t = stlc.load(Path(__file__).resolve().parents[2] / "tasks" / "door.task")
+    for call in (
+        lambda: t.robustness(trace),
+        lambda: t.robustness(trace, normalized=True),
+        lambda: t.robustness_signal(trace, spec),
+        lambda: t.prefix_robustness(trace),
+        lambda: t.signals_from_obs(trace),
+        lambda: t.monitor().push_many(trace),
+        lambda: t.monitor().push(trace),
+    ):
+        try:
+            call()
+        except (ValueError, TypeError):
+            pass
