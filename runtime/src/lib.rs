@@ -16,6 +16,7 @@ pub mod eval;
 pub mod incremental;
 pub mod kernels;
 pub mod normalize;
+pub mod peglearn;
 pub mod program;
 pub mod trace;
 pub mod vector;
@@ -23,5 +24,10 @@ pub mod vector;
 pub use eval::{evaluate, Evaluator};
 pub use incremental::{prefix_robustness, Incremental, Monitor};
 pub use normalize::{normalize, Normalization};
+pub use peglearn::{
+    ancestors, cumulative_fitness, edge_sum, global_graph, local_graph, node_sum, node_weights,
+    peglearn, pga, softmax, update_frontier, Argument, Edge, FrontierUpdate, Member, PegError,
+    PegLearn, PerformanceGraph, Statistic, UpdateStrategy,
+};
 pub use program::{Input, InputKind, NodeId, Op, Program, Root, Window};
 pub use trace::{Trace, TraceError};
