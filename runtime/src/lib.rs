@@ -4,7 +4,7 @@
 //!   node whatever the window widths.
 //! - [`incremental`]: prefix robustness p_t = ρ(φ, τ[0..=t], 0) for every t, and the
 //!   online monitor, both by recomputing only what a new sample can change.
-//! - [`normalize`]: robustness into [−Δ, Δ].
+//! - [`normalize`](mod@normalize): robustness into [−Δ, Δ].
 //!
 //! The input is a [`program::Program`], which the compiler produces.
 
