@@ -484,8 +484,78 @@ impl PyMonitor {
     }
 }
 
+/// PGA(τ) = Σν − λ·Σ_{i<j}|ν_i − ν_j| of one trajectory's normalised robustness.
+#[pyfunction]
+fn pga(values: Vec<f64>, lam: f64) -> PyResult<f64> {
+    stlc_runtime::pga(&values, lam).map_err(value_err)
+}
+
+/// PeGLearn over trajectories (rows: one normalised robustness per spec): the global
+/// graph's edges (from, to, weight), node weights |Φ| − |ancestors|, softmax spec
+/// weights, and each trajectory's cumulative fitness ρ̃ᵀw.
+#[pyfunction]
+fn peglearn<'py>(
+    py: Python<'py>,
+    trajectories: Vec<Vec<f64>>,
+    eps: f64,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    let r = stlc_runtime::peglearn(&trajectories, eps).map_err(value_err)?;
+    let d = pyo3::types::PyDict::new(py);
+    let edges: Vec<(usize, usize, f64)> = r
+        .graph
+        .edges
+        .iter()
+        .map(|e| (e.from, e.to, e.weight))
+        .collect();
+    d.set_item("edges", edges)?;
+    d.set_item("node_weights", r.node_weights)?;
+    d.set_item("spec_weights", PyArray1::from_vec(py, r.spec_weights))?;
+    d.set_item("fitness", PyArray1::from_vec(py, r.fitness))?;
+    Ok(d)
+}
+
+/// Algorithm 1's frontier update from the PGAs of the frontier and the candidate.
+/// `strategy`: "replace", "merge(min|max|mean)" or "naive_merge". Returns the indices kept
+/// (into frontier followed by candidate), and the statistics and convergence verdict.
+#[pyfunction]
+fn update_frontier<'py>(
+    py: Python<'py>,
+    frontier: Vec<f64>,
+    candidate: Vec<f64>,
+    strategy: &str,
+    buffer_size: usize,
+    eta: f64,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    use stlc_runtime::{Statistic, UpdateStrategy};
+    let s = match strategy {
+        "replace" => UpdateStrategy::Replace,
+        "naive_merge" => UpdateStrategy::NaiveMerge,
+        "merge(min)" => UpdateStrategy::StrategicMerge(Statistic::Min),
+        "merge(max)" => UpdateStrategy::StrategicMerge(Statistic::Max),
+        "merge(mean)" => UpdateStrategy::StrategicMerge(Statistic::Mean),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "strategy `{other}` is not one of replace, merge(min), merge(max), merge(mean), naive_merge"
+            )))
+        }
+    };
+    let u = stlc_runtime::update_frontier(&frontier, &candidate, s, buffer_size, eta)
+        .map_err(value_err)?;
+    let d = pyo3::types::PyDict::new(py);
+    d.set_item("selected", u.selected.clone())?;
+    d.set_item("frontier_len", u.frontier_len)?;
+    d.set_item("frontier_stat", u.frontier_stat)?;
+    d.set_item("candidate_stat", u.candidate_stat)?;
+    d.set_item("updated", u.updated)?;
+    d.set_item("converged", u.converged)?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _stlc(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(pga, m)?)?;
+    m.add_function(wrap_pyfunction!(peglearn, m)?)?;
+    m.add_function(wrap_pyfunction!(update_frontier, m)?)?;
     m.add("CompileError", m.py().get_type::<CompileError>())?;
     m.add_function(wrap_pyfunction!(_robustness_signal, m)?)?;
     m.add_function(wrap_pyfunction!(_check_array, m)?)?;

@@ -13,7 +13,7 @@ from typing import Union
 import numpy as np
 import numpy.typing as npt
 
-from ._stlc import CompileError, __version__, _robustness_signal
+from ._stlc import CompileError, __version__, _robustness_signal, peglearn, pga, update_frontier
 
 __all__ = [
     "CompileError",
@@ -21,6 +21,9 @@ __all__ = [
     "Task",
     "compile",
     "load",
+    "peglearn",
+    "pga",
+    "update_frontier",
     "robustness",
     "robustness_signal",
     "__version__",
