@@ -18,6 +18,8 @@ TASKS := $(wildcard tasks/*.task)
 $(VENV)/.installed: python/requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r python/requirements.txt
+	grep '^# no-deps:' python/requirements.txt | sed 's/^# no-deps: *//' | \
+		xargs -r $(PY) -m pip install --quiet --disable-pip-version-check --no-deps
 	touch $@
 
 venv: $(VENV)/.installed
