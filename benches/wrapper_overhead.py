@@ -7,8 +7,9 @@ Three measurements, all on the same seeded random actions:
 1. in place: inside each wrapped step, the time spent in the inner env's `step` is timed
    too; the wrappers' cost is the difference, step by step, so machine load cancels out;
 2. replayed: the wrappers around recorded Door observations, with no simulator at all;
-3. end to end: bare and wrapped steps timed separately (interleaved runs, medians). Their
-   difference is within the noise of a ~ms step on a shared machine; informational.
+3. end to end: runs of 250 steps, bare and wrapped in alternating order; the median of
+   the paired differences. Single pairs scatter by milliseconds on a shared machine, so
+   this one is the noisiest; it agrees with 1. on a quiet machine.
 
 The target: the wrappers' cost is under 2 % of a Door step.
 
@@ -126,12 +127,14 @@ def main() -> None:
     r_wrapped = min(run(wrap(replay(), task, reward_fn), many, 0) for _ in range(args.repeats))
     replayed = r_wrapped - r_bare
 
-    # 3. End to end.
-    t_bare, t_wrapped = [], []
-    for r in range(args.repeats):
-        t_bare.append(run(bare, actions, r))
-        t_wrapped.append(run(wrapped, actions, r))
-    b, wr = float(np.median(t_bare)), float(np.median(t_wrapped))
+    # 3. End to end: short runs, bare and wrapped in alternating order, paired.
+    pairs = []
+    chunk = actions[: min(len(actions), 250)]
+    for r in range(4 * args.repeats):
+        first, second = (bare, wrapped) if r % 2 else (wrapped, bare)
+        t1, t2 = run(first, chunk, r), run(second, chunk, r)
+        pairs.append((t2 - t1) if first is bare else (t1 - t2))
+    e2e = float(np.median(pairs))
 
     print(f"{Path(args.task).name}: {task.env.kind} {task.env.id}, episodes of {steps} steps")
     print(f"{args.steps} seeded random actions, {args.repeats} repeats")
@@ -141,8 +144,10 @@ def main() -> None:
     print(
         f"wrappers, replayed observations:          {replayed * 1e6:8.1f} µs  = {100 * replayed / door:.2f} %"
     )
-    diff = 100 * (wr - b) / b
-    print(f"end to end (noisy): bare {b * 1e6:.1f} µs, wrapped {wr * 1e6:.1f} µs, difference {diff:+.2f} %")
+    print(
+        f"end to end, paired (noisy):               {e2e * 1e6:8.1f} µs  = {100 * e2e / door:.2f} %"
+        f" (median of {len(pairs)} pairs of {len(chunk)} steps)"
+    )
     ok = max(inplace, replayed) / door < 0.02
     print(f"target < 2 %: {'met' if ok else 'NOT met'}")
 
