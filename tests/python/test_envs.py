@@ -61,6 +61,16 @@ ROBOSUITE_TASKS = {
         "signal p: vec3 = obs.Milk_pos",
         "spec high = eventually (p[2] > 1.2)",
     ),
+    "PickPlaceBread": lambda: task_of(
+        'env robosuite "PickPlaceBread" { horizon = 8 }',
+        "signal p: vec3 = obs.Bread_pos",
+        "spec high = eventually (p[2] > 1.2)",
+    ),
+    "PickPlaceCereal": lambda: task_of(
+        'env robosuite "PickPlaceCereal" { horizon = 8 }',
+        "signal p: vec3 = obs.Cereal_pos",
+        "spec high = eventually (p[2] > 1.2)",
+    ),
 }
 PANDA_TASKS = {
     "PandaReach-v3": lambda: stlc.load(TASKS / "panda_reach.task"),
@@ -150,6 +160,8 @@ def test_robosuite_schema_matches_observations(name: str) -> None:
         "PickPlace": 56,
         "PickPlaceCan": 14,
         "PickPlaceMilk": 14,
+        "PickPlaceBread": 14,
+        "PickPlaceCereal": 14,
     }
     assert fields["object_state"].shape == (expected_object[name],)
     assert ("handle_qpos" in names) == (name == "Door")
@@ -306,6 +318,26 @@ def test_panda_schema_matches_observations(name: str) -> None:
     np.testing.assert_array_equal(env.compute_reward(ag, dg, {}), [-1.0, 0.0])
 
 
+@pytest.mark.parametrize(("env_id", "size"), [("PandaReach-v3", 7), ("PandaPickAndPlace-v3", 8)])
+def test_panda_joint_control(env_id: str, size: int) -> None:
+    task = task_of(
+        f'env panda_gym "{env_id}" '
+        '{ control_type = "joints", reward_type = "dense", max_episode_steps = 2 }',
+        "signal d: scalar = norm(obs.achieved_goal - obs.desired_goal)",
+        "spec reach = eventually (d < 0.05)",
+    )
+    env = stlc.envs.make(task)
+    try:
+        assert task.env.action_size == size and env.action_space.shape == (size,)
+        obs, _ = env.reset(seed=0)
+        obs, reward, terminated, truncated, _ = env.step(np.zeros(size, np.float32))
+        d = np.linalg.norm(obs["achieved_goal"] - obs["desired_goal"])
+        assert reward == pytest.approx(-d, rel=1e-5)  # dense: -distance
+        assert env.step(np.zeros(size, np.float32))[3]  # truncated after max_episode_steps = 2
+    finally:
+        env.close()
+
+
 @pytest.mark.parametrize("name", list(PANDA_TASKS))
 def test_panda_episode_ends(name: str) -> None:
     task, env = built(name)
@@ -454,6 +486,21 @@ def test_frozenlake_hole_and_truncation() -> None:
 @pytest.mark.parametrize("size", list(LAKE_TASKS))
 def test_frozenlake_check_env(size: str) -> None:
     checked(built(size)[1])
+
+
+def test_render_off_screen() -> None:
+    for name, shape in [("Door", (256, 256, 3)), ("PandaReach-v3", (480, 720, 3))]:
+        task, _ = built(name)
+        env = stlc.envs.make(task, render=True)
+        try:
+            env.reset(seed=0)
+            try:
+                img = env.render()
+            except Exception as e:  # no EGL/OSMesa on this machine
+                pytest.skip(f"{name}: no off-screen rendering here ({type(e).__name__}: {e})")
+            assert isinstance(img, np.ndarray) and img.shape == shape and img.dtype == np.uint8
+        finally:
+            env.close()
 
 
 # ---------------------------------------------------------------------------------------
