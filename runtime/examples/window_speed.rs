@@ -7,7 +7,9 @@ fn main() {
     let mut seed = 1u64;
     let x: Vec<f64> = (0..n)
         .map(|_| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 33) as f64
         })
         .collect();
