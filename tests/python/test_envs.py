@@ -228,6 +228,28 @@ def test_robosuite_options() -> None:
         env.close()
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="schema: sample_period = 1/control_freq, but robosuite steps int(500/control_freq) "
+    "substeps of 0.002 s (30 Hz: 0.032 s, not 0.0333 s); exact only when control_freq divides 500",
+)
+def test_robosuite_sample_period_when_control_freq_does_not_divide_500() -> None:
+    task = task_of(
+        'env robosuite "Lift" { control_freq = 30, horizon = 3 }',
+        "signal z: scalar = obs.cube_pos[2]",
+        "spec up = eventually (z > 0.9)",
+    )
+    env = stlc.envs.make(task)
+    try:
+        env.reset(seed=0)
+        sim = env.unwrapped.env.sim  # type: ignore[attr-defined]
+        t0 = sim.data.time
+        env.step(np.zeros(7, np.float32))
+        assert sim.data.time - t0 == pytest.approx(task.env.sample_period)
+    finally:
+        env.close()
+
+
 def test_robosuite_door_success_and_hinge() -> None:
     task, env = built("Door")
     env.reset(seed=0)

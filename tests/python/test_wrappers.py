@@ -145,6 +145,14 @@ def test_recorder_episodes_are_independent(lake: Any) -> None:
     np.testing.assert_array_equal(first["stl_signals"]["goal_dist"], kept)
 
 
+def test_recorder_buffers_grow(lake: Any) -> None:
+    env = SignalRecorder(stlc.envs.make(lake), lake, fields="all")
+    env.buffers.capacity = 2  # fewer samples than the episode has
+    info = episode(env, PATH_4X4)[-1][-1]
+    np.testing.assert_array_equal(info["stl_signals"]["goal_dist"], [6, 5, 4, 3, 2, 1, 0])
+    np.testing.assert_array_equal(info["stl_fields"]["col"], [0, 0, 0, 1, 1, 2, 3])
+
+
 def test_recorder_bool_and_expression_signals() -> None:
     task = task_of(
         """
