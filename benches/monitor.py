@@ -18,7 +18,7 @@ FORMULAS = ["always[0,100](x > 0.1)", "eventually[0,20](x > 0.5) && historically
 
 def task_for(formula: str) -> stlc.Task:
     return stlc.compile(
-        "task m {\n env panda_gym \"PandaReach-v3\"\n signal x: scalar = obs.ee_pos[0]\n"
+        'task m {\n env panda_gym "PandaReach-v3"\n signal x: scalar = obs.ee_pos[0]\n'
         f" spec a = {formula}\n demos {{}} reward {{}} learn {{ algo = sac, timesteps = 1000 }}\n}}"
     )
 
