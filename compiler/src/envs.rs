@@ -349,7 +349,10 @@ fn robosuite(id: &str, opts: Options<'_>) -> EnvSchema {
         id: id.to_string(),
         fields,
         action: ActionSpace::Box(arm + 1),
-        sample_period: Some(1.0 / control_freq),
+        // robosuite runs int(control_timestep / 0.002) MuJoCo substeps of 0.002 s per
+        // step, so the sample period is 1/control_freq only when that divides evenly
+        // (same float operations as robosuite, so the same rounding).
+        sample_period: Some(((1.0 / control_freq) / 0.002).trunc().max(1.0) * 0.002),
         episode_steps: horizon,
         goal_env: false,
         terminates_on_success: false,
@@ -482,6 +485,7 @@ fn frozen_lake(id: &str, opts: Options<'_>) -> EnvSchema {
         episode_steps: opt_f64(opts, "max_episode_steps").unwrap_or(steps) as u64,
         goal_env: false,
         terminates_on_success: true,
+        // The episode also ends (terminated) when the agent falls into a hole.
         success: "the agent reaches the goal tile G",
     }
 }

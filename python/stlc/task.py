@@ -226,8 +226,10 @@ class Monitor:
 class Task:
     """A checked task. Build one with `stlc.load(path)` or `stlc.compile(source)`."""
 
-    def __init__(self, inner: Any) -> None:
+    def __init__(self, inner: Any, origin: tuple[Any, ...] = ()) -> None:
         self._t = inner
+        # How to rebuild it (pickling, e.g. for SB3's SubprocVecEnv).
+        self._origin = origin
         d = json.loads(inner.describe())
         self._doc = d
         self.name: str = d["name"]
@@ -269,6 +271,11 @@ class Task:
         lr["net"] = tuple(lr["net"])
         lr["eval_seeds"] = tuple(lr["eval_seeds"])
         self.learn = LearnConfig(**lr)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        if not self._origin:
+            raise TypeError("this Task cannot be pickled: build it with stlc.load or stlc.compile")
+        return (_rebuild, self._origin)
 
     def __repr__(self) -> str:
         specs = ", ".join(s.name for s in self.specs)
@@ -327,11 +334,17 @@ class Task:
 def load(path: str | Path) -> Task:
     """Reads and checks a `.task` file. Raises `FileNotFoundError` with the path, and
     `CompileError` (a `ValueError`) carrying the diagnostics when it does not check."""
-    return Task(_stlc._load(Path(path)))
+    return Task(_stlc._load(Path(path)), ("load", str(path)))
 
 
 def compile(source: str, name: str = "<string>", base_dir: str | Path | None = None) -> Task:
     """Checks a task given as text. `base_dir` resolves relative paths (demo files)."""
     if not isinstance(source, str):
         raise TypeError(f"source must be a string, got {type(source).__name__}")
-    return Task(_stlc._compile(source, name, None if base_dir is None else Path(base_dir)))
+    base = None if base_dir is None else str(base_dir)
+    inner = _stlc._compile(source, name, None if base is None else Path(base))
+    return Task(inner, ("compile", source, name, base))
+
+
+def _rebuild(how: str, *args: Any) -> Task:
+    return load(args[0]) if how == "load" else compile(*args)

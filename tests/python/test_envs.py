@@ -228,12 +228,8 @@ def test_robosuite_options() -> None:
         env.close()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="schema: sample_period = 1/control_freq, but robosuite steps int(500/control_freq) "
-    "substeps of 0.002 s (30 Hz: 0.032 s, not 0.0333 s); exact only when control_freq divides 500",
-)
 def test_robosuite_sample_period_when_control_freq_does_not_divide_500() -> None:
+    # robosuite steps int(500 / control_freq) substeps of 0.002 s: 30 Hz is 0.032 s.
     task = task_of(
         'env robosuite "Lift" { control_freq = 30, horizon = 3 }',
         "signal z: scalar = obs.cube_pos[2]",

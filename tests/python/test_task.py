@@ -141,3 +141,11 @@ def test_signals_from_observations() -> None:
         {"goal_dist": np.array([6.0, 5.0]), "hole_dist": np.array([1.0, 0.0]), "hole": np.array([0.0, 1.0])}
     )
     np.testing.assert_array_equal(s["bad"], [0.0, 1.0])
+
+
+def test_tasks_pickle() -> None:
+    import pickle
+
+    for t in [stlc.load(TASKS / "door.task"), stlc.compile((TASKS / "panda_reach.task").read_text())]:
+        u = pickle.loads(pickle.dumps(t))
+        assert u.name == t.name and u.spec_names == t.spec_names and u.learn == t.learn
