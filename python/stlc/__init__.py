@@ -81,3 +81,13 @@ def robustness(formula: str, signals: Mapping[str, ArrayLike], dt: float = 1.0) 
 
 
 from .task import Monitor, Task, compile, load  # noqa: E402  (task.py uses _columns above)
+
+
+def __getattr__(name: str) -> object:
+    # `stlc.envs` and `stlc.wrappers` import gymnasium and the simulators: load them only
+    # when used, so `import stlc` stays light.
+    if name in ("envs", "wrappers"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'stlc' has no attribute {name!r}")
