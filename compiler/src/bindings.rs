@@ -68,6 +68,15 @@ impl std::error::Error for BindingError {}
 /// The observation fields each signal binding reads, by field name (what an adapter
 /// must extract).
 pub fn fields_read(task: &Task) -> Vec<String> {
+    fields_read_by(&task.signals, &task.env.schema)
+}
+
+/// [`fields_read`] for signals not yet assembled into a task (the checker's default
+/// reward inputs).
+pub fn fields_read_by(
+    signals: &[crate::hir::Signal],
+    schema: &crate::envs::EnvSchema,
+) -> Vec<String> {
     fn term(t: &Term, out: &mut Vec<usize>) {
         match t {
             Term::Obs(i) => out.push(*i),
@@ -98,7 +107,7 @@ pub fn fields_read(task: &Task) -> Vec<String> {
         }
     }
     let mut ids = Vec::new();
-    for s in &task.signals {
+    for s in signals {
         match &s.binding {
             Binding::Term(t) => term(t, &mut ids),
             Binding::Condition(f) => formula(f, &mut ids),
@@ -108,7 +117,7 @@ pub fn fields_read(task: &Task) -> Vec<String> {
     let mut seen = std::collections::HashSet::new();
     ids.into_iter()
         .filter(|i| seen.insert(*i))
-        .map(|i| task.env.schema.fields[i].name.clone())
+        .map(|i| schema.fields[i].name.clone())
         .collect()
 }
 

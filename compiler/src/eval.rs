@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use serde_json::json;
-use stlc_compiler::{check_path, compile_formula, ir, render, tracefile, SourceFile};
+use stlc_compiler::{check_path, compile_formula, ir, render, show, tracefile, SourceFile};
 use stlc_runtime::{evaluate, normalize, Trace};
 
 const EXIT_ERRORS: u8 = 1;
@@ -19,18 +19,6 @@ fn num(v: f64) -> serde_json::Value {
         json!("inf")
     } else {
         json!("-inf")
-    }
-}
-
-fn text(v: f64) -> String {
-    if v.is_infinite() {
-        if v > 0.0 {
-            "inf".into()
-        } else {
-            "-inf".into()
-        }
-    } else {
-        format!("{v}")
     }
 }
 
@@ -121,10 +109,10 @@ pub fn run(
                 println!("{doc}");
             } else if all {
                 for (t, v) in s.iter().enumerate() {
-                    println!("{t}\t{}", text(*v));
+                    println!("{t}\t{}", show::num(*v));
                 }
             } else {
-                println!("{}", text(s[0]));
+                println!("{}", show::num(s[0]));
             }
         }
         Some(task) => {
@@ -166,10 +154,10 @@ pub fn run(
                     format!("normalised ±{}", task.learn.delta)
                 );
                 for (name, raw, norm, s) in &rows {
-                    println!("{name:width$}  {:>14}  {:>14.6}", text(*raw), norm);
+                    println!("{name:width$}  {:>14}  {:>14.6}", show::num(*raw), norm);
                     if all {
                         for (t, v) in s.iter().enumerate() {
-                            println!("  {t}\t{}", text(*v));
+                            println!("  {t}\t{}", show::num(*v));
                         }
                     }
                 }

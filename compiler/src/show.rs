@@ -41,7 +41,8 @@ fn window(w: &Window) -> String {
     }
 }
 
-fn num(x: f64) -> String {
+/// A number as the language writes it (`inf`, `-inf`).
+pub fn num(x: f64) -> String {
     if x.is_infinite() {
         if x > 0.0 {
             "inf".into()

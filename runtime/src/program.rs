@@ -187,48 +187,36 @@ impl Program {
 
     /// [`Program::future_horizon`] of every node.
     pub fn horizons(&self) -> Vec<Option<u64>> {
-        let mut h: Vec<Option<u64>> = Vec::with_capacity(self.nodes.len());
-        for op in &self.nodes {
-            let max_children = |h: &Vec<Option<u64>>, cs: &[NodeId]| -> Option<u64> {
-                cs.iter()
-                    .try_fold(0u64, |acc, c| h[*c as usize].map(|x| acc.max(x)))
-            };
-            let v = match op {
-                Op::FirstTime(_) => None,
-                Op::Always(w, a) | Op::Eventually(w, a) => match (w.hi, h[*a as usize]) {
-                    (Some(hi), Some(x)) => Some(hi + x),
-                    _ => None,
-                },
-                Op::Until(hi, a, b) => match (hi, h[*a as usize], h[*b as usize]) {
-                    (Some(hi), Some(x), Some(y)) => Some(hi + x.max(y)),
-                    _ => None,
-                },
-                other => max_children(&h, &other.children()),
-            };
-            h.push(v);
-        }
-        h
+        self.reach(|op| match op {
+            Op::Always(w, _) | Op::Eventually(w, _) => Some(w.hi),
+            Op::Until(hi, _, _) => Some(*hi),
+            _ => None,
+        })
     }
 
     /// How many samples before t node `n`'s value at t depends on (`None`: all).
     pub fn past_horizons(&self) -> Vec<Option<u64>> {
+        self.reach(|op| match op {
+            Op::Historically(w, _) | Op::Once(w, _) => Some(w.hi),
+            Op::Since(hi, _, _) => Some(*hi),
+            _ => None,
+        })
+    }
+
+    /// How far each node's value reaches in one direction of time: the children's reach
+    /// plus the window's upper bound for the operators `window` picks (`Some(None)`: an
+    /// unbounded window); `first_time` reads the whole trace.
+    fn reach(&self, window: impl Fn(&Op) -> Option<Option<u64>>) -> Vec<Option<u64>> {
         let mut h: Vec<Option<u64>> = Vec::with_capacity(self.nodes.len());
         for op in &self.nodes {
-            let max_children = |h: &Vec<Option<u64>>, cs: &[NodeId]| -> Option<u64> {
-                cs.iter()
-                    .try_fold(0u64, |acc, c| h[*c as usize].map(|x| acc.max(x)))
-            };
-            let v = match op {
-                Op::FirstTime(_) => None,
-                Op::Historically(w, a) | Op::Once(w, a) => match (w.hi, h[*a as usize]) {
-                    (Some(hi), Some(x)) => Some(hi + x),
-                    _ => None,
-                },
-                Op::Since(hi, a, b) => match (hi, h[*a as usize], h[*b as usize]) {
-                    (Some(hi), Some(x), Some(y)) => Some(hi + x.max(y)),
-                    _ => None,
-                },
-                other => max_children(&h, &other.children()),
+            let children = op
+                .children()
+                .iter()
+                .try_fold(0u64, |acc, c| h[*c as usize].map(|x| acc.max(x)));
+            let v = match (op, window(op)) {
+                (Op::FirstTime(_), _) => None,
+                (_, Some(hi)) => hi.zip(children).map(|(hi, x)| hi + x),
+                (_, None) => children,
             };
             h.push(v);
         }

@@ -11,8 +11,8 @@ use crate::config::{self, Const, Setting};
 use crate::diagnostic::{Diagnostic, Sink};
 use crate::envs::{ActionSpace, EnvSchema};
 use crate::hir::{
-    Algo, Binding, DemoSource, DemosConfig, FrontierUpdate, LearnConfig, Normalization,
-    RewardConfig, RewardModel, Signal, Statistic, Term,
+    Algo, DemoSource, DemosConfig, FrontierUpdate, LearnConfig, Normalization, RewardConfig,
+    RewardModel, Signal, Statistic,
 };
 use crate::suggest;
 
@@ -199,29 +199,7 @@ impl BlockChecker<'_> {
         if env.goal_env {
             return vec!["achieved_goal".into(), "desired_goal".into()];
         }
-        fn obs_of(t: &Term, out: &mut Vec<usize>) {
-            match t {
-                Term::Obs(i) => out.push(*i),
-                Term::Index(a, _) | Term::Neg(a) | Term::Abs(a) | Term::Norm(a) => obs_of(a, out),
-                Term::Arith(_, a, b) | Term::Dot(a, b) => {
-                    obs_of(a, out);
-                    obs_of(b, out);
-                }
-                Term::Min(v) | Term::Max(v) => v.iter().for_each(|t| obs_of(t, out)),
-                Term::Const(_) | Term::Signal(_) | Term::FirstTime(_) => {}
-            }
-        }
-        let mut ids = Vec::new();
-        for s in self.signals {
-            if let Binding::Term(t) = &s.binding {
-                obs_of(t, &mut ids);
-            }
-        }
-        let mut seen = std::collections::HashSet::new();
-        ids.into_iter()
-            .filter(|i| seen.insert(*i))
-            .map(|i| env.fields[i].name.clone())
-            .collect()
+        crate::bindings::fields_read_by(self.signals, env)
     }
 
     pub fn learn(&mut self, b: &Block, demos: Option<&DemosConfig>) -> Option<LearnConfig> {
