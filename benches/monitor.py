@@ -7,6 +7,10 @@ of 1024) side by side with sentil's OnlineMonitor, on the same signal, one core.
 from __future__ import annotations
 
 import os
+
+# One core for every tool: keep numpy's BLAS threads from spinning beside them.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import time
 
 import numpy as np

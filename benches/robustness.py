@@ -8,10 +8,14 @@ that the three tools agree at t = 0, and writes docs/performance.json + a plot.
 
 from __future__ import annotations
 
+import os
+
+# One core for every tool: keep numpy's BLAS threads from spinning beside them.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import argparse
 import json
 import math
-import os
 import time
 from pathlib import Path
 

@@ -50,11 +50,16 @@ impl Evaluator {
     /// it. Reused buffers keep their pages, which matters more than anything else at
     /// large N.
     fn take(&mut self, n: usize) -> Vec<f64> {
-        let mut v = self.pool.pop().unwrap_or_default();
-        if v.len() != n {
-            v.resize(n, 0.0);
+        match self.pool.pop() {
+            Some(mut v) => {
+                if v.len() != n {
+                    v.resize(n, 0.0);
+                }
+                v
+            }
+            // A fresh buffer comes zeroed from the allocator (calloc): no extra pass.
+            None => vec![0.0; n],
         }
-        v
     }
 
     fn give(&mut self, v: Vec<f64>) {
@@ -323,9 +328,7 @@ impl Evaluator {
                     Src::Slice(s) => s,
                     Src::Scalar(c) => tmp_b.insert(vec![c; n]),
                 };
-                let mut out = self.pool.pop().unwrap_or_default();
-                out.clear();
-                out.resize(n, 0.0);
+                let mut out = self.take(n);
                 if is_until {
                     kernels::until(pa, pb, *hi, &mut out, &mut self.until_scratch);
                 } else {
