@@ -354,7 +354,7 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
     def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
         """The learned goal-conditioned reward, for HER's relabelling (vectorised)."""
         if self.goal_reward_fn is None:
-            raise NotImplementedError(
+            raise ValueError(
                 "LearnedReward has no goal_reward_fn: pass one so HER relabels with the learned reward"
             )
         return self.goal_reward_fn(achieved_goal, desired_goal, info)

@@ -300,7 +300,7 @@ def test_learned_reward_compute_reward_for_her(reach: Any, reach_env: Any) -> No
     got = env.get_wrapper_attr("compute_reward")(ag, dg, [{}] * 5)
     np.testing.assert_allclose(got, -np.linalg.norm(dg, axis=1))
     plain = LearnedReward(reach_env, lambda obs: 0.0)
-    with pytest.raises(NotImplementedError, match="goal_reward_fn"):
+    with pytest.raises(ValueError, match="goal_reward_fn"):
         plain.compute_reward(ag, dg, {})
     # The bare env keeps panda-gym's own.
     np.testing.assert_array_equal(reach_env.compute_reward(ag, ag, {}), np.zeros(5))
