@@ -464,7 +464,7 @@ impl PyMonitor {
     }
 
     /// Current values of every spec for the trace so far.
-    fn current<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f64>>> {
+    fn current<'py>(&mut self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f64>>> {
         (0..self.inner.program().roots.len())
             .map(|r| PyArray1::from_slice(py, self.inner.current(r)))
             .collect()

@@ -48,6 +48,12 @@ pub struct Incremental {
     len: usize,
     scratch: Vec<f64>,
     until_scratch: Vec<f64>,
+    /// Nodes computed only on demand ([`Incremental::materialize`]), not on every
+    /// extension: an online monitor defers those with an unbounded future, whose values
+    /// all change with every sample and are never final before the trace ends.
+    deferred: Vec<bool>,
+    /// The deferred nodes are up to date.
+    materialized: bool,
 }
 
 impl Incremental {
@@ -93,7 +99,25 @@ impl Incremental {
             len: 0,
             scratch: Vec::new(),
             until_scratch: Vec::new(),
+            deferred: vec![false; n],
+            materialized: true,
         }
+    }
+
+    /// Computes the deferred nodes for the trace so far (one full pass each).
+    pub fn materialize(&mut self) {
+        if self.materialized {
+            return;
+        }
+        for i in 0..self.program.nodes.len() {
+            if self.deferred[i] && self.need_end[i] > 0 {
+                self.vals[i].clear();
+                self.first[i] = f64::INFINITY;
+                self.running[i] = Running::default();
+                self.update(i, 0, self.len);
+            }
+        }
+        self.materialized = true;
     }
 
     pub fn program(&self) -> &Program {
@@ -183,10 +207,13 @@ impl Incremental {
         let new = old + rows;
         self.len = new;
         for i in 0..self.program.nodes.len() {
-            if self.need_end[i] == 0 {
+            if self.need_end[i] == 0 || self.deferred[i] {
                 continue;
             }
             self.update(i, old, new);
+        }
+        if self.deferred.iter().any(|d| *d) {
+            self.materialized = false;
         }
     }
 
@@ -286,7 +313,8 @@ impl Incremental {
             Op::FirstTime(a) => {
                 let x = &left[*a as usize];
                 let k_old = self.first[i];
-                let from = dc(a);
+                // No values yet (first extension, or recomputed from scratch): search all.
+                let from = if prev == 0 { 0 } else { dc(a) };
                 let k_new = if k_old.is_finite() && (k_old as usize) < from {
                     k_old
                 } else {
@@ -668,8 +696,10 @@ impl Monitor {
             (Some(f), Some(p)) => usize::try_from(f.saturating_add(p).saturating_add(1)).ok(),
             _ => None,
         };
+        let mut inc = Incremental::new(program, &vec![None; roots]);
+        inc.deferred = inc.program.horizons().iter().map(Option::is_none).collect();
         Monitor {
-            inc: Incremental::new(program, &vec![None; roots]),
+            inc,
             horizons,
             reported: vec![0; roots],
             finished: false,
@@ -751,6 +781,9 @@ impl Monitor {
     /// The final values of root `r` that were not returned before.
     pub fn verdicts(&mut self, r: usize) -> Vec<f64> {
         let upto = self.settled(r);
+        if upto > self.reported[r] {
+            self.inc.materialize();
+        }
         let node = self.inc.program().roots[r].node;
         let mut v = std::mem::take(&mut self.pending[r]);
         v.extend_from_slice(&self.inc.values(node)[self.reported[r]..upto]);
@@ -760,7 +793,8 @@ impl Monitor {
 
     /// The values of root `r` for the retained part of the trace, from time
     /// [`Monitor::offset`] on (the last ones may still change).
-    pub fn current(&self, r: usize) -> &[f64] {
+    pub fn current(&mut self, r: usize) -> &[f64] {
+        self.inc.materialize();
         let node = self.inc.program().roots[r].node;
         self.inc.values(node)
     }
