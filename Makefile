@@ -37,6 +37,7 @@ develop: venv
 quickstart: build develop
 	@echo "== stlc check: the paper's tasks"
 	$(VENV)/bin/stlc check $(TASKS)
+	$(VENV)/bin/stlc fmt --check $(TASKS)
 	@echo
 	@echo "== stlc show tasks/panda_reach.task (the quick-start task)"
 	$(VENV)/bin/stlc show tasks/panda_reach.task
@@ -55,6 +56,7 @@ test: build develop
 	cargo clippy --locked --workspace --all-targets -- -D warnings
 	cargo test --locked --workspace
 	$(VENV)/bin/stlc check $(TASKS)
+	$(VENV)/bin/stlc fmt --check $(TASKS)
 	$(VENV)/bin/ruff check python tests/python tests/lsp benches
 	$(VENV)/bin/ruff format --check python tests/python tests/lsp benches
 	$(VENV)/bin/mypy python/stlc tests/python --ignore-missing-imports
