@@ -37,7 +37,6 @@ develop: venv
 quickstart: build develop
 	@echo "== stlc check: the paper's tasks"
 	$(VENV)/bin/stlc check $(TASKS)
-	$(VENV)/bin/stlc fmt --check $(TASKS)
 	@echo
 	@echo "== stlc show tasks/panda_reach.task (the quick-start task)"
 	$(VENV)/bin/stlc show tasks/panda_reach.task
