@@ -588,16 +588,13 @@ fn frontier_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sin
             }
         },
         Const::Sym(s) | Const::Call(s, _) => {
-            let hint = suggest::did_you_mean(s, ["replace", "merge", "naive_merge"]);
-            sink.push(
-                Diagnostic::error(
-                    Code::UnknownChoice,
-                    span,
-                    format!("`{s}` is not a frontier update strategy"),
-                )
-                .with_label(format!("expected {}", spec.kind.describe()))
-                .with_hint_opt(hint),
-            );
+            sink.push(unknown_form(
+                s,
+                "a frontier update strategy",
+                &["replace", "merge", "naive_merge"],
+                spec,
+                span,
+            ));
             false
         }
         _ => {
@@ -605,6 +602,13 @@ fn frontier_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sin
             false
         }
     }
+}
+
+/// `name` is none of the forms a structured value accepts (`merge(...)`, `mlp[...]`, ...).
+fn unknown_form(name: &str, what: &str, forms: &[&str], spec: &KeySpec, span: Span) -> Diagnostic {
+    Diagnostic::error(Code::UnknownChoice, span, format!("`{name}` is not {what}"))
+        .with_label(format!("expected {}", spec.kind.describe()))
+        .with_hint_opt(suggest::did_you_mean(name, forms.iter().copied()))
 }
 
 fn reward_model_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) -> bool {
@@ -628,16 +632,8 @@ fn reward_model_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut
             ok
         }
         Const::Sym(s) | Const::Index(s, _) | Const::Call(s, _) => {
-            let hint = suggest::did_you_mean(s, ["mlp", "gp"]);
             sink.push(
-                Diagnostic::error(
-                    Code::UnknownChoice,
-                    span,
-                    format!("`{s}` is not a reward model"),
-                )
-                .with_label(format!("expected {}", spec.kind.describe()))
-                .with_hint_opt(hint)
-                .with_hint_opt(
+                unknown_form(s, "a reward model", &["mlp", "gp"], spec, span).with_hint_opt(
                     (s == "mlp").then(|| "give the hidden sizes: `mlp[200, 200]`".to_string()),
                 ),
             );
@@ -671,16 +667,13 @@ fn demo_source_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut 
             false
         }
         Const::Sym(s) | Const::Call(s, _) => {
-            let hint = suggest::did_you_mean(s, ["expert", "scripted", "file"]);
-            sink.push(
-                Diagnostic::error(
-                    Code::UnknownChoice,
-                    span,
-                    format!("`{s}` is not a demonstration source"),
-                )
-                .with_label(format!("expected {}", spec.kind.describe()))
-                .with_hint_opt(hint),
-            );
+            sink.push(unknown_form(
+                s,
+                "a demonstration source",
+                &["expert", "scripted", "file"],
+                spec,
+                span,
+            ));
             false
         }
         _ => {

@@ -105,12 +105,16 @@ fn columns<'a>(
     Ok(out)
 }
 
-fn run(py: Python<'_>, program: &Program, cols: &Columns<'_>) -> PyResult<Vec<Vec<f64>>> {
+/// The trace of `program`'s inputs from the given columns (no copy).
+fn make_trace<'a>(program: &Program, cols: &'a Columns<'_>) -> PyResult<Trace<'a>> {
     let len = cols.len.unwrap_or(0);
     if len == 0 {
         return Err(PyValueError::new_err(
             "the trace is empty: robustness needs at least one sample",
         ));
+    }
+    if program.inputs.is_empty() {
+        return Ok(Trace::empty_columns(len));
     }
     let lookup = |name: &str| {
         cols.cols
@@ -118,11 +122,11 @@ fn run(py: Python<'_>, program: &Program, cols: &Columns<'_>) -> PyResult<Vec<Ve
             .find(|(n, _)| n == name)
             .map(|(_, c)| c.as_ref())
     };
-    let trace = if program.inputs.is_empty() {
-        Trace::empty_columns(len)
-    } else {
-        Trace::from_lookup(program, lookup).map_err(|e| PyValueError::new_err(e.to_string()))?
-    };
+    Trace::from_lookup(program, lookup).map_err(value_err)
+}
+
+fn run(py: Python<'_>, program: &Program, cols: &Columns<'_>) -> PyResult<Vec<Vec<f64>>> {
+    let trace = make_trace(program, cols)?;
     Ok(py.detach(|| evaluate(program, &trace)))
 }
 
@@ -298,23 +302,8 @@ impl PyTask {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let cols = columns(&names, &arrays, &is_bool)?;
         let len = cols.len.unwrap_or(0);
-        if len == 0 {
-            return Err(PyValueError::new_err(
-                "the trace is empty: robustness needs at least one sample",
-            ));
-        }
         let program = &self.program;
-        let lookup = |name: &str| {
-            cols.cols
-                .iter()
-                .find(|(n, _)| n == name)
-                .map(|(_, c)| c.as_ref())
-        };
-        let trace = if program.inputs.is_empty() {
-            Trace::empty_columns(len)
-        } else {
-            Trace::from_lookup(program, lookup).map_err(value_err)?
-        };
+        let trace = make_trace(program, &cols)?;
         let rows = py.detach(|| prefix_robustness(program, &trace));
         let flat: Vec<f64> = rows.concat();
         let arr = PyArray1::from_vec(py, flat);

@@ -435,19 +435,23 @@ mod tests {
         best
     }
 
-    #[test]
-    fn tiled_windows_equal_untiled() {
-        // Long enough for the cache-blocked path; the untiled path is checked against
-        // the naive window by the property test below.
-        let mut seed = 12345u64;
-        let x: Vec<f64> = (0..30_011)
+    /// A deterministic pseudo-random signal, long enough for the tiled paths.
+    fn lcg_signal(mut seed: u64, n: usize) -> Vec<f64> {
+        (0..n)
             .map(|_| {
                 seed = seed
                     .wrapping_mul(6364136223846793005)
                     .wrapping_add(1442695040888963407);
                 (seed >> 33) as f64 / 1e9 - 2.0
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn tiled_windows_equal_untiled() {
+        // Long enough for the cache-blocked path; the untiled path is checked against
+        // the naive window by the property test below.
+        let x = lcg_signal(12345, 30_011);
         for w in [1, 2, 7, 100, 4095, 4096, 4097, 9000] {
             let mut tiled = vec![0.0; x.len()];
             let mut plain = vec![0.0; x.len()];
@@ -469,15 +473,7 @@ mod tests {
 
     #[test]
     fn chained_windows_equal_two_passes() {
-        let mut seed = 99u64;
-        let x: Vec<f64> = (0..20_003)
-            .map(|_| {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                (seed >> 33) as f64 / 1e9 - 2.0
-            })
-            .collect();
+        let x = lcg_signal(99, 20_003);
         for (inner, outer) in [
             ((0, 20), (0, 50)),
             ((3, 9), (2, 2)),

@@ -197,10 +197,7 @@ impl<'a> TaskChecker<'a> {
                     .with_hint("compare a signal, e.g. `eventually (d < 0.05)`"),
                 );
             }
-            let (scale, inferred) = match attrs.get("scale").and_then(|s| s.value.as_f64()) {
-                Some(v) => (v, false),
-                None => (infer_scale(&formula), true),
-            };
+            let (scale, inferred) = spec_scale(&attrs, &formula);
             spec_ids.insert(s.name.name.clone(), specs.len());
             specs.push(hir::Spec {
                 name: s.name.name.clone(),
@@ -564,6 +561,15 @@ fn mentions_signal(f: &Formula) -> bool {
         Formula::Implies(a, b) | Formula::TemporalBinary(_, _, a, b) => {
             mentions_signal(a) || mentions_signal(b)
         }
+    }
+}
+
+/// A spec's normalisation scale: its `scale` attribute, else [`infer_scale`]; and whether
+/// it was inferred.
+pub fn spec_scale(attrs: &BTreeMap<String, config::Setting>, formula: &Formula) -> (f64, bool) {
+    match attrs.get("scale").and_then(|s| s.value.as_f64()) {
+        Some(v) => (v, false),
+        None => (infer_scale(formula), true),
     }
 }
 

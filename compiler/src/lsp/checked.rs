@@ -9,7 +9,7 @@ use std::collections::HashMap;
 use stlc_grammar::{self as g, Item};
 
 use crate::check::expr::{Mode, Scope, SignalEntry};
-use crate::check::infer_scale;
+use crate::check::spec_scale;
 use crate::config::{self, SPEC_ATTRS};
 use crate::diagnostic::Sink;
 use crate::envs::EnvSchema;
@@ -89,10 +89,7 @@ pub fn specs(file: &g::File, env: Option<&EnvSchema>) -> Vec<Option<CheckedSpec>
         };
         let mut attr_sink = Sink::default();
         let attrs = config::check_entries(&s.attrs, SPEC_ATTRS, "spec attributes", &mut attr_sink);
-        let (scale, inferred) = match attrs.get("scale").and_then(|a| a.value.as_f64()) {
-            Some(v) => (v, false),
-            None => (infer_scale(&formula), true),
-        };
+        let (scale, inferred) = spec_scale(&attrs, &formula);
         out.push(Some(CheckedSpec {
             name: s.name.name.clone(),
             formula: show::formula(&formula, &printing),
