@@ -169,7 +169,7 @@ def save_episodes(path: str | Path, episodes: Sequence[Episode], provenance: Map
         elif ep.observations is not None:
             arrays[f"{p}/obs"] = np.asarray(ep.observations)
     arrays["success"] = np.array([bool(ep.success) for ep in episodes], dtype=bool)
-    write_atomic(path, lambda f: np.savez_compressed(f, **arrays))
+    write_atomic(path, lambda f: np.savez_compressed(f, **arrays))  # type: ignore[arg-type]
     doc = {
         "format": FORMAT,
         **dict(provenance),
