@@ -1,0 +1,327 @@
+"""Reward inference (ALSTL-SPEC §4) and the reward models, on real tasks and episodes."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+import stlc
+import torch
+from stlc.learn.episode import Episode, rollout
+from stlc.learn.reward import (
+    GPReward,
+    MLPReward,
+    RewardModel,
+    infer_rewards,
+    load_reward_model,
+    make_reward_model,
+)
+
+torch.set_num_threads(1)
+
+ROOT = Path(__file__).resolve().parents[2]
+REACH = stlc.load(ROOT / "tasks/panda_reach.task")
+GOAL = np.array([0.0, 0.0, 0.1])
+
+
+def reach_task(reward: str) -> stlc.Task:
+    """panda_reach with another `reward { ... }` block."""
+    src = (ROOT / "tasks/panda_reach.task").read_text()
+    old = "reward { model = mlp[200, 200], range = 1.0 }"
+    assert old in src
+    return stlc.compile(src.replace(old, f"reward {{ {reward} }}"), "panda_reach_variant")
+
+
+def line_episode(dist: np.ndarray, goal: np.ndarray = GOAL) -> Episode:
+    """A Reach episode whose end effector sits `dist[t]` from the goal along x."""
+    dist = np.asarray(dist, dtype=np.float64)
+    ag = goal + dist[:, None] * np.array([1.0, 0.0, 0.0])
+    dg = np.tile(goal, (len(dist), 1))
+    return Episode(
+        fields={"achieved_goal": ag, "desired_goal": dg},
+        actions=np.zeros((len(dist) - 1, 3)),
+        rewards=np.zeros(len(dist) - 1),
+        success=bool(dist.min() < 0.05),
+    )
+
+
+def approach(start: float, steps: int) -> np.ndarray:
+    return np.linspace(start, 0.0, steps + 1)
+
+
+# ---------------------------------------------------------------------------------------
+# infer_rewards
+
+
+def test_satisfied_ramp_and_ranks() -> None:
+    # Three demos that reach the goal at different speeds: faster is better (quick spec).
+    eps = [line_episode(approach(0.4, n)) for n in (30, 6, 15)]
+    d = infer_rewards(REACH, eps, rng=0)
+    assert list(d.ranks) == [2, 0, 1]
+    assert d.satisfied.all()
+    np.testing.assert_allclose(
+        d.weights, stlc.peglearn([e.robustness.tolist() for e in d.episodes], 1e-3)["spec_weights"]
+    )
+    m = len(eps)
+    for e, ep in zip(d.episodes, eps):
+        assert e.r_tau == pytest.approx(float(e.robustness @ d.weights))
+        kappa = (m - e.rank) / m
+        assert e.factor == pytest.approx(kappa)
+        y = e.raw_target
+        assert y[0] == 0.0
+        assert np.all(np.diff(y) >= -1e-15), "the ramp is monotone"
+        assert y[-1] == pytest.approx(kappa * e.r_tau)
+        # The ramp follows the partial fitness: flat where p̂ is, rising where it rises.
+        ph = np.maximum.accumulate(e.fitness)
+        np.testing.assert_allclose(y, kappa * e.r_tau * (ph - ph[0]) / (ph[-1] - ph[0]))
+        # The episode's own rows hold the scaled curve.
+        np.testing.assert_allclose(d.y[e.rows][: ep.length], e.target)
+        np.testing.assert_allclose(e.target, e.raw_target * d.scale)
+    # Better ranks end higher.
+    ends = {e.rank: e.raw_target[-1] for e in d.episodes}
+    assert ends[0] > ends[1] > ends[2] > 0
+
+
+def test_violators_negative_and_worse_ranks_more_negative() -> None:
+    good = line_episode(approach(0.4, 10))
+    near = line_episode(np.full(20, 0.3))  # never within 0.2: both specs violated
+    far = line_episode(np.full(20, 0.5))
+    d = infer_rewards(REACH, [far, good, near], rng=0)
+    assert list(d.satisfied) == [False, True, False]
+    assert list(d.ranks) == [2, 0, 1]
+    m = 3
+    for e in (d.episodes[0], d.episodes[2]):
+        assert np.all(e.raw_target < 0)
+        assert e.factor == pytest.approx((e.rank + 1) / m)
+        np.testing.assert_allclose(e.raw_target, -e.factor * np.abs(e.fitness))
+        # The rows of its Gaussian samples are negative (or 0 after density weighting) too.
+        assert np.all(d.y[e.rows] <= 0)
+    assert np.all(d.episodes[0].raw_target < d.episodes[2].raw_target)
+    # quick is −∞ before the goal is reached: normalisation maps it to −Δ.
+    rho_reach = np.tanh(-0.3 / 0.2)
+    np.testing.assert_allclose(d.episodes[0].fitness, d.weights @ [rho_reach, -1.0])
+
+
+def test_scaling_rows_and_density() -> None:
+    task = stlc.load(ROOT / "tasks/pick_place.task")  # Δ_R = 3
+    eps = [line_episode(approach(0.2, n)) for n in (8, 20)] + [line_episode(np.full(12, 0.3))]
+    d = infer_rewards(task, eps, rng=1)
+    k, sigma = task.reward.samples, task.reward.sigma
+    assert k == 20
+    assert d.X.shape == (sum(ep.length * (k + 1) for ep in eps), 6)
+    assert d.y.shape == (len(d.X),) and d.from_state.sum() == sum(ep.length for ep in eps)
+    assert np.max(np.abs(d.y)) == pytest.approx(task.reward.range)
+    for e, ep in zip(d.episodes, eps):
+        T = ep.length
+        X, y = d.X[e.rows], d.y[e.rows]
+        xs, ys = X[T:].reshape(T, k, -1), y[T:].reshape(T, k)
+        dist2 = np.sum((xs - X[:T, None, :]) ** 2, axis=2)
+        np.testing.assert_allclose(ys, y[:T, None] * np.exp(-dist2 / (2 * sigma**2)), rtol=1e-12, atol=1e-15)
+        assert np.all(np.abs(ys) <= np.abs(y[:T, None]) + 1e-15)
+        # The noise is N(0, σ²) in the input space.
+        assert np.std(xs - X[:T, None, :]) == pytest.approx(sigma, rel=0.15)
+    plain = infer_rewards(task, eps, rng=1, density=False)
+    np.testing.assert_array_equal(plain.X, d.X)
+    for e, ep in zip(plain.episodes, eps):
+        T = ep.length
+        np.testing.assert_allclose(plain.y[e.rows][T:], np.repeat(plain.y[e.rows][:T], k))
+    # Reproducible: the same seed gives the same data; None means the task's seed.
+    np.testing.assert_array_equal(infer_rewards(task, eps, rng=1).X, d.X)
+    np.testing.assert_array_equal(infer_rewards(task, eps).X, infer_rewards(task, eps, rng=task.learn.seed).X)
+
+
+def test_edge_cases() -> None:
+    one = line_episode(approach(0.4, 10))
+    d = infer_rewards(REACH, [one], rng=0)
+    assert d.ranks.tolist() == [0] and d.episodes[0].factor == 1.0
+    assert d.y.max() == pytest.approx(1.0)
+
+    # All equal fitness: identical demos share rank 0 and targets.
+    d = infer_rewards(REACH, [one, line_episode(approach(0.4, 10))], rng=0)
+    assert d.ranks.tolist() == [0, 0]
+    np.testing.assert_array_equal(d.episodes[0].target, d.episodes[1].target)
+
+    # All violating, of different lengths: everything ≤ 0, the minimum is −Δ_R.
+    d = infer_rewards(
+        REACH, [line_episode(np.full(n, s)) for n, s in ((5, 0.3), (30, 0.4), (12, 0.6))], rng=0
+    )
+    assert not d.satisfied.any() and np.all(d.y <= 0) and d.y.min() == pytest.approx(-1.0)
+    assert d.ranks.tolist() == [0, 1, 2]
+
+    # A flat partial fitness (at the goal from the start) ramps as t/L.
+    d = infer_rewards(REACH, [line_episode(np.zeros(6))], rng=0)
+    np.testing.assert_allclose(d.episodes[0].raw_target, d.episodes[0].r_tau * np.arange(6) / 5)
+
+    # One sample: the ramp is its end value κ·r_τ.
+    d = infer_rewards(REACH, [line_episode(np.zeros(1))], rng=0)
+    assert d.episodes[0].raw_target[0] == pytest.approx(d.episodes[0].r_tau)
+
+    # samples = 0: only the states.
+    eps = [one, line_episode(np.full(7, 0.3))]
+    d = infer_rewards(reach_task("model = mlp[8], samples = 0"), eps, rng=0)
+    assert len(d.X) == sum(ep.length for ep in eps) and d.from_state.all()
+
+    # Given weights are used as they are.
+    d = infer_rewards(REACH, eps, weights=[1.0, 0.0], rng=0)
+    assert d.r_tau[1] == pytest.approx(np.tanh(-0.1 / 0.2))
+
+
+def test_bad_input() -> None:
+    with pytest.raises(ValueError, match="at least one episode"):
+        infer_rewards(REACH, [])
+    task = reach_task("model = mlp[8], inputs = [obs.achieved_goal, obs.desired_goal, obs.ee_vel]")
+    with pytest.raises(ValueError, match=r"episode 0: reward input `ee_vel`"):
+        infer_rewards(task, [line_episode(approach(0.3, 5))])
+    ep = line_episode(approach(0.3, 5))
+    del ep.fields["desired_goal"]
+    with pytest.raises(ValueError, match=r"episode 1: .*desired_goal"):
+        infer_rewards(REACH, [line_episode(approach(0.3, 5)), ep])
+    with pytest.raises(ValueError, match="weights: expected 2"):
+        infer_rewards(REACH, [line_episode(approach(0.3, 5))], weights=[1.0])
+    m = MLPReward([8], epochs=2)
+    m.fit(np.zeros((4, 6)), np.zeros(4))
+    with pytest.raises(ValueError, match="expected 6 reward inputs"):
+        m.predict(np.zeros(5))
+    with pytest.raises(ValueError, match="expected 6 reward inputs"):
+        m.predict(np.zeros((3, 7)))
+    with pytest.raises(ValueError, match=r"y must have shape \(4,\)"):
+        m.fit(np.zeros((4, 6)), np.zeros(3))
+    with pytest.raises(RuntimeError, match="not fitted"):
+        GPReward().predict(np.zeros(3))
+
+
+# ---------------------------------------------------------------------------------------
+# Reward models
+
+
+def toy_data(n: int = 600, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A smooth 3-input target in [−1, 1], inputs on an offset, unequal scale."""
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(-1, 1, size=(n, 3)) * [1.0, 0.1, 5.0] + [0.5, 2.0, -3.0]
+    y = np.sin(2 * (X[:, 0] - 0.5)) * np.cos((X[:, 2] + 3) / 5)
+    return X, y
+
+
+def test_mlp_fits_predicts_and_round_trips(tmp_path: Path) -> None:
+    X, y = toy_data()
+    m = MLPReward([32, 32], 1.0, epochs=60, lr=3e-3, seed=3)
+    info = m.fit(X, y)
+    assert info["loss"] < 0.1 * info["initial_loss"] and info["points"] == len(X)
+    assert len(info["losses"]) == 60
+    pred = m.predict(X)
+    assert pred.shape == (len(X),) and np.corrcoef(pred, y)[0, 1] > 0.95
+    one = m.predict(X[0])
+    assert isinstance(one, np.ndarray) and one.shape == () and float(one) == pytest.approx(pred[0])
+    assert m(X[0]) == float(one)
+    # The numpy forward pass is the trained torch network.
+    np.testing.assert_allclose(pred, m.torch_predict(X), atol=1e-6)
+    # Clamped to ±Δ_R far outside the data.
+    far = np.array([[50.0, 2.0, -3.0], [-50.0, 2.0, -3.0], [0.5, 2.0, 500.0]])
+    out = m.predict(far)
+    assert np.all(np.abs(out) <= 1.0) and np.any(np.abs(out) == 1.0)
+    # Deterministic given the seed.
+    again = MLPReward([32, 32], 1.0, epochs=60, lr=3e-3, seed=3)
+    again.fit(X, y)
+    np.testing.assert_array_equal(again.predict(X), pred)
+    # Save / load: identical predictions, without torch in the loaded model.
+    path = tmp_path / "reward.npz"
+    m.save(path)
+    for loaded in (MLPReward.load(path), RewardModel.load(path), load_reward_model(path)):
+        assert isinstance(loaded, MLPReward) and loaded.hidden == (32, 32)
+        np.testing.assert_array_equal(loaded.predict(X), pred)
+        np.testing.assert_array_equal(loaded.predict(far), out)
+    with pytest.raises(ValueError, match="not a GPReward"):
+        GPReward.load(path)
+    assert not list(tmp_path.glob(".*tmp")), "the write is atomic (no temporary left)"
+
+
+def test_gp_fits_predicts_and_round_trips(tmp_path: Path) -> None:
+    X, y = toy_data(400, seed=1)
+    g = GPReward(1.0, iterations=40, max_points=250, seed=2)
+    info = g.fit(X, y)
+    assert info["points"] == 250 and info["total_points"] == 400
+    assert info["loss"] < info["initial_loss"]
+    Xt, yt = toy_data(100, seed=5)  # held out
+    pred = g.predict(Xt)
+    assert np.corrcoef(pred, yt)[0, 1] > 0.95
+    np.testing.assert_allclose(pred, g.gpytorch_predict(Xt), atol=1e-5)
+    assert float(g.predict(Xt[3])) == pytest.approx(pred[3], abs=1e-12)
+    assert np.all(np.abs(g.predict(Xt * 100)) <= 1.0)
+    again = GPReward(1.0, iterations=40, max_points=250, seed=2)
+    again.fit(X, y)
+    np.testing.assert_array_equal(again.predict(Xt), pred)
+    g.save(tmp_path / "gp.npz")
+    loaded = load_reward_model(tmp_path / "gp.npz")
+    assert isinstance(loaded, GPReward)
+    np.testing.assert_array_equal(loaded.predict(Xt), pred)
+    with pytest.raises(ValueError, match="expected 3 reward inputs"):
+        loaded.predict(np.zeros(6))
+
+
+def test_make_reward_model() -> None:
+    m = make_reward_model(REACH, seed=4)
+    assert isinstance(m, MLPReward) and m.hidden == (200, 200) and m.range == 1.0 and m.seed == 4
+    assert (m.epochs, m.lr) == (REACH.reward.epochs, REACH.reward.lr)
+    door = make_reward_model(stlc.load(ROOT / "tasks/door.task"))
+    assert isinstance(door, MLPReward) and door.hidden == (16, 16, 16)
+    gp = make_reward_model(stlc.load(ROOT / "tasks/pick_place.task"))
+    assert isinstance(gp, GPReward) and gp.range == 3.0 and gp.max_points == 2000
+    other = types.SimpleNamespace(reward=dataclasses.replace(REACH.reward, model="svm"))
+    with pytest.raises(ValueError, match="unknown reward model 'svm'"):
+        make_reward_model(other)  # type: ignore[arg-type]
+
+
+def test_inference_import_is_light() -> None:
+    code = (
+        "import sys, stlc.learn.reward; assert 'torch' not in sys.modules and 'gpytorch' not in sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# ---------------------------------------------------------------------------------------
+# End to end on PandaReach
+
+
+def test_reach_demos_reward_prefers_the_goal() -> None:
+    import stlc.envs
+
+    env = stlc.envs.make(REACH, seed=0)
+
+    def expert(o: dict[str, np.ndarray]) -> np.ndarray:
+        return np.clip(10 * (o["desired_goal"] - o["achieved_goal"]), -1, 1)
+
+    demos = [rollout(env, expert, seed=s) for s in range(5)]
+    assert all(ep.success for ep in demos)
+    data = infer_rewards(REACH, demos)
+    model = make_reward_model(REACH, seed=0)  # mlp[200, 200], 200 epochs
+    info = model.fit(data.X, data.y)
+    assert info["loss"] < 0.2 * info["initial_loss"]
+
+    rng = np.random.default_rng(7)
+
+    def near_minus_far(seeds: range) -> tuple[float, float]:
+        """Mean R(goal + 1 cm) − R(goal + 25 cm), random directions; and the fraction of
+        near states scored above the mean far score."""
+        diffs, wins = [], []
+        for s in seeds:
+            obs, _ = env.reset(seed=s)
+            g = np.asarray(obs["desired_goal"], dtype=np.float64)
+            u = rng.normal(size=(10, 3))
+            u /= np.linalg.norm(u, axis=1, keepdims=True)
+            near = model.predict(np.hstack([g + 0.01 * u, np.tile(g, (10, 1))]))
+            far = model.predict(np.hstack([g + 0.25 * u, np.tile(g, (10, 1))]))
+            diffs.append(near.mean() - far.mean())
+            wins.append(np.mean(near > far.mean()))
+        return float(np.mean(diffs)), float(np.mean(wins))
+
+    diff, wins = near_minus_far(range(5))  # the demonstrated goals
+    assert diff > 0.1 and wins > 0.9
+    # Held-out goals: five demos in a 6-d input space do not generalise (observed: the
+    # near-far gap is about 0, the ordering a coin flip); printed, not asserted.
+    held_diff, held_wins = near_minus_far(range(100, 120))
+    print(f"held-out goals: near - far = {held_diff:.3f}, near above far {100 * held_wins:.0f}%")
