@@ -145,6 +145,11 @@ codes! {
         "The value is not one of the choices this key accepts; the message lists them.";
     MissingFile = "E0066", Error, "file not found",
         "A file named in the task does not exist. Paths are relative to the task file.";
+    ConflictingSettings = "E0067", Error, "conflicting settings",
+        "Two settings say the same thing in different ways, so one of them would be ignored. `demos.source = file(\"x.npz\")` names the file the demonstrations are read from, which is also where they are stored: do not give `demos.path` as well.";
+    // ---- command line
+    BadOverride = "E0070", Error, "invalid override",
+        "An override (`stlc check --set block.key=value`, or `overrides=` in Python) names a block (`demos`, `reward`, `learn`) or `env`, a dot, a key, `=` and a value written as in a task file: `--set learn.timesteps=10000`, `--set learn.frontier='merge(min)'`, `--set env.reward_type='\"dense\"'`. The value is checked exactly as if it were written in the file.";
     // ---- warnings
     UnusedSignal = "W0001", Warning, "unused signal",
         "A signal is declared but no spec or other signal binding uses it.";

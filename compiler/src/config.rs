@@ -198,6 +198,7 @@ pub const DEMOS_KEYS: &[KeySpec] = &[
     KeySpec::new("successful", ValueKind::Int { min: 0 }, "How many of the generated demonstrations succeed (the rest are deliberately suboptimal, as in the paper).", "count"),
     KeySpec::new("expert_steps", ValueKind::Int { min: 1 }, "Training steps of the RL expert.", "100000"),
     KeySpec::new("seed", ValueKind::Int { min: 0 }, "Seed for generating demonstrations.", "0"),
+    KeySpec::new("path", ValueKind::Str(&[]), "Where the demonstration set is stored, relative to the task file's folder: `stlc demos` writes it, `stlc run` reads it (and generates it first when it is missing). With `source = file(\"x.npz\")` that file is the set, and `path` is not given.", "demos/<task name>.npz"),
 ];
 
 pub const REWARD_KEYS: &[KeySpec] = &[
@@ -484,7 +485,9 @@ fn validate(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) 
         (ValueKind::Str(choices), Const::Str(s)) => {
             choice_ok(s, choices, true, spec, span, what, sink)
         }
-        (ValueKind::Str(choices), Const::Sym(s)) if choices.contains(&s.as_str()) => {
+        (ValueKind::Str(choices), Const::Sym(s))
+            if choices.is_empty() || choices.contains(&s.as_str()) =>
+        {
             sink.push(
                 wrong_type(spec, v, span, what)
                     .with_hint(format!("write it as a string: `\"{s}\"`")),

@@ -124,6 +124,10 @@ pub struct DemosConfig {
     pub successful: u32,
     pub expert_steps: u64,
     pub seed: u64,
+    /// Where the demonstration set is stored: `demos.path`, the file of
+    /// `source = file(...)`, or `demos/<task name>.npz`. Resolved against the task file's
+    /// folder (and absolute) when the task has one; as written otherwise.
+    pub path: std::path::PathBuf,
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -239,6 +239,7 @@ pub fn text(task: &Task) -> String {
         d.successful,
         d.seed
     );
+    let _ = writeln!(o, "    stored in {}", d.path.display());
     let r = &task.reward;
     let _ = writeln!(
         o,
@@ -326,6 +327,7 @@ pub fn json(task: &Task) -> serde_json::Value {
             "successful": task.demos.successful,
             "expert_steps": task.demos.expert_steps,
             "seed": task.demos.seed,
+            "path": task.demos.path.display().to_string(),
         },
         "reward": {
             "model": model(&task.reward.model),

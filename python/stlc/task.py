@@ -73,6 +73,9 @@ class DemosConfig:
     successful: int
     expert_steps: int
     seed: int
+    # Where the demonstration set is stored (`demos.path`, the file of `source = file(...)`,
+    # or `demos/<task name>.npz`): absolute when the task came from a file or a base_dir.
+    path: str
 
 
 @dataclass(frozen=True)
@@ -262,7 +265,9 @@ class Task:
             Spec(s["name"], s["source"], s["formula"], s["scale"], s["scale_inferred"]) for s in d["specs"]
         )
         dm = d["demos"]
-        self.demos = DemosConfig(dm["source"], dm["count"], dm["successful"], dm["expert_steps"], dm["seed"])
+        self.demos = DemosConfig(
+            dm["source"], dm["count"], dm["successful"], dm["expert_steps"], dm["seed"], dm["path"]
+        )
         r = d["reward"]
         self.reward = RewardConfig(
             r["model"], r["range"], tuple(r["inputs"]), r["samples"], r["sigma"], r["epochs"], r["lr"]

@@ -2,7 +2,7 @@
 //! in [`crate::config`], then the rules that tie keys to each other and to the env.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use stlc_grammar::Block;
 
@@ -18,6 +18,7 @@ use crate::suggest;
 
 pub struct BlockChecker<'a> {
     pub sink: &'a mut Sink,
+    pub task_name: &'a str,
     pub base_dir: Option<&'a Path>,
     pub env: Option<&'a EnvSchema>,
     pub signals: &'a [Signal],
@@ -99,6 +100,7 @@ impl BlockChecker<'_> {
                 );
             }
         }
+        let mut recorded: Option<&str> = None;
         let source = match s.get("source").map(|x| &x.value) {
             None => DemoSource::Expert,
             Some(Const::Sym(w)) if w == "scripted" => DemoSource::Scripted,
@@ -106,6 +108,7 @@ impl BlockChecker<'_> {
                 let Some(Const::Str(path)) = args.first() else {
                     return None;
                 };
+                recorded = Some(path);
                 let full = match self.base_dir {
                     Some(dir) => dir.join(path),
                     None => path.into(),
@@ -122,6 +125,35 @@ impl BlockChecker<'_> {
             }
             Some(_) => DemoSource::Expert,
         };
+        let written = s.get("path").and_then(|p| p.value.as_str());
+        if let Some(p) = s.get("path") {
+            if written == Some("") {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::OutOfRange,
+                        p.span,
+                        "`path` in the `demos` block is empty",
+                    )
+                    .with_label("expected a file name")
+                    .with_hint(format!("e.g. `path = \"demos/{}.npz\"`", self.task_name)),
+                );
+            }
+            if let (Some(file), Some(src)) = (recorded, s.get("source")) {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::ConflictingSettings,
+                        p.key_span,
+                        "`path` and `source = file(...)` both say where the demonstrations are",
+                    )
+                    .with_label("`path` given here")
+                    .with_secondary(src.span, "the demonstrations are read from this file, and only from it")
+                    .with_note("`source = file(...)` never generates demonstrations; `path` is where generated ones are stored")
+                    .with_hint(format!("remove `path`, or generate into it with `source = expert` or `source = scripted` and `path = \"{file}\"`")),
+                );
+            }
+        }
+        let default = format!("demos/{}.npz", self.task_name);
+        let path = self.resolve(recorded.or(written).unwrap_or(&default));
         let ok = !self.sink.has_errors() || errors_before;
         ok.then_some(DemosConfig {
             source,
@@ -129,7 +161,19 @@ impl BlockChecker<'_> {
             successful,
             expert_steps: get.int("expert_steps", 100_000),
             seed: get.int("seed", 0),
+            path,
         })
+    }
+
+    /// A path from the task file: against its folder and absolute when there is one.
+    fn resolve(&self, path: &str) -> PathBuf {
+        match self.base_dir {
+            Some(dir) => {
+                let joined = dir.join(path);
+                std::path::absolute(&joined).unwrap_or(joined)
+            }
+            None => path.into(),
+        }
     }
 
     pub fn reward(&mut self, b: &Block) -> Option<RewardConfig> {

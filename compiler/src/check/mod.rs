@@ -214,6 +214,7 @@ impl<'a> TaskChecker<'a> {
         let learn_block = decls.blocks.get("learn").copied();
         let mut cfg = blocks::BlockChecker {
             sink: self.sink,
+            task_name: &t.name.name,
             base_dir: self.base_dir,
             env: env.as_ref().map(|e| &e.schema),
             signals: &signals,
