@@ -13,6 +13,7 @@ pub mod formula;
 pub mod hir;
 pub mod ir;
 pub mod lsp;
+pub mod overrides;
 pub mod render;
 pub mod show;
 pub mod source;
@@ -23,10 +24,11 @@ pub mod types;
 
 use std::path::Path;
 
-pub use check::{check_source, CheckOutput};
+pub use check::{check_source, check_source_with, CheckOutput};
 pub use codes::Code;
 pub use diagnostic::{Diagnostic, Label, Severity};
 pub use formula::{compile_formula, AdHocFormula};
+pub use overrides::Overrides;
 pub use source::SourceFile;
 
 /// Largest source accepted: spans are `u32`.
@@ -64,14 +66,23 @@ pub fn load(path: &Path) -> Result<SourceFile, LoadError> {
 
 /// Reads and checks a task file; relative paths inside resolve against its folder.
 pub fn check_path(path: &Path) -> Result<(SourceFile, CheckOutput), LoadError> {
+    check_path_with(path, &Overrides::default())
+}
+
+/// [`check_path`] with `block.key=value` overrides (see [`overrides`]).
+pub fn check_path_with(
+    path: &Path,
+    overrides: &Overrides,
+) -> Result<(SourceFile, CheckOutput), LoadError> {
     let file = load(path)?;
-    let dir = path.parent().map(|p| {
-        if p.as_os_str().is_empty() {
-            Path::new(".")
-        } else {
-            p
-        }
-    });
-    let out = check_source(&file.text, dir);
+    let out = check_source_with(&file.text, Some(task_dir(path)), overrides);
     Ok((file, out))
+}
+
+/// The folder relative paths in a task file resolve against (`.` for a bare file name).
+pub fn task_dir(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
 }

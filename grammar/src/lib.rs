@@ -1,6 +1,6 @@
 //! The stlc task language: lexer, LR grammar and spanned AST.
 //!
-//! [`parse_file`] and [`parse_formula`] never fail: they return the best tree they could
+//! [`parse_file`], [`parse_formula`] and [`parse_value`] never fail: they return the best tree they could
 //! build together with every syntax error, each with a span. Recovery happens at the
 //! level of declarations, block entries and parenthesised sub-expressions.
 
@@ -65,6 +65,14 @@ pub fn parse_file(src: &str) -> Parsed<File> {
 pub fn parse_formula(src: &str) -> Parsed<Option<Expr>> {
     run(src, |tokens, errors| {
         parser::grammar::FormulaParser::new().parse(errors, tokens)
+    })
+}
+
+/// Parses one value as it stands right of `=` in a block or option list: `5e4`,
+/// `[64, 64]`, `merge(mean)`, `"dense"` (the value of a `--set block.key=value` override).
+pub fn parse_value(src: &str) -> Parsed<Option<Value>> {
+    run(src, |tokens, errors| {
+        parser::grammar::ValueParser::new().parse(errors, tokens)
     })
 }
 

@@ -11,20 +11,25 @@ use pyo3::types::PyList;
 use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError};
 use stlc_compiler::{
-    bindings, check_source, compile_formula, hir, ir, render, show, types::Ty, Diagnostic,
-    SourceFile,
+    bindings, check_source_with, compile_formula, hir, ir, render, show, types::Ty, Diagnostic,
+    Overrides, SourceFile,
 };
 use stlc_runtime::{evaluate, normalize, prefix_robustness, Monitor, Program, Trace};
 
 pyo3::create_exception!(stlc, CompileError, PyValueError, "A task or formula does not compile; `diagnostics` holds the structured diagnostics and `rendered` the text with line:col.");
 
 /// Raises `CompileError` with the rendered text and the diagnostics as dicts.
-fn compile_error(py: Python<'_>, file: &SourceFile, diags: &[Diagnostic]) -> PyErr {
-    let rendered = render::render_plain(file, diags);
+fn compile_error<'a>(
+    py: Python<'_>,
+    sources: impl Into<render::Sources<'a>>,
+    diags: &[Diagnostic],
+) -> PyErr {
+    let sources = sources.into();
+    let rendered = render::render_plain(sources, diags);
     let err = CompileError::new_err(rendered.clone());
     let list = PyList::empty(py);
     for d in diags {
-        let json = render::diagnostic_json(file, d).to_string();
+        let json = render::diagnostic_json(sources, d).to_string();
         if let Ok(obj) = py
             .import("json")
             .and_then(|m| m.call_method1("loads", (json,)))
@@ -173,26 +178,41 @@ struct PyTask {
     program: Program,
 }
 
+/// The name the override text is shown under in a `CompileError`.
+const OVERRIDES_NAME: &str = "<overrides>";
+
 fn task_from_source(
     py: Python<'_>,
     name: &str,
     text: &str,
     base: Option<&std::path::Path>,
+    overrides: Option<Vec<String>>,
 ) -> PyResult<PyTask> {
-    let out = check_source(text, base);
+    let overrides = Overrides::new(OVERRIDES_NAME, overrides.unwrap_or_default());
+    let out = check_source_with(text, base, &overrides);
     let file = SourceFile::new(name, text);
     match out.task {
         Some(task) => {
             let program = ir::lower_task(&task, true);
             Ok(PyTask { task, program })
         }
-        None => Err(compile_error(py, &file, &out.diagnostics)),
+        None => Err(compile_error(
+            py,
+            render::Sources::new(&file, out.overrides.as_ref()),
+            &out.diagnostics,
+        )),
     }
 }
 
-/// `_load(path)`: reads and checks a task file.
+/// `_load(path, overrides=None)`: reads and checks a task file; `overrides` are
+/// `block.key=value` strings.
 #[pyfunction]
-fn _load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<PyTask> {
+#[pyo3(signature = (path, overrides=None))]
+fn _load(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    overrides: Option<Vec<String>>,
+) -> PyResult<PyTask> {
     let file = stlc_compiler::load(&path).map_err(|e| match &e {
         stlc_compiler::LoadError::Io(_, io) if io.kind() == std::io::ErrorKind::NotFound => {
             PyFileNotFoundError::new_err((
@@ -203,26 +223,21 @@ fn _load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<PyTask> {
         }
         other => PyOSError::new_err(other.to_string()),
     })?;
-    let dir = path.parent().map(|p| {
-        if p.as_os_str().is_empty() {
-            std::path::Path::new(".")
-        } else {
-            p
-        }
-    });
-    task_from_source(py, &file.name, &file.text, dir)
+    let dir = stlc_compiler::task_dir(&path);
+    task_from_source(py, &file.name, &file.text, Some(dir), overrides)
 }
 
-/// `_compile(source, name, base_dir)`: checks a task given as text.
+/// `_compile(source, name, base_dir=None, overrides=None)`: checks a task given as text.
 #[pyfunction]
-#[pyo3(signature = (source, name, base_dir=None))]
+#[pyo3(signature = (source, name, base_dir=None, overrides=None))]
 fn _compile(
     py: Python<'_>,
     source: &str,
     name: &str,
     base_dir: Option<std::path::PathBuf>,
+    overrides: Option<Vec<String>>,
 ) -> PyResult<PyTask> {
-    task_from_source(py, name, source, base_dir.as_deref())
+    task_from_source(py, name, source, base_dir.as_deref(), overrides)
 }
 
 fn value_err(e: impl std::fmt::Display) -> PyErr {

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Union
@@ -336,20 +336,83 @@ class Task:
         return Monitor(self)
 
 
-def load(path: str | Path) -> Task:
+OverrideValue = Union[str, bool, int, float, Sequence[Union[int, float]]]
+Overrides = Union[Mapping[str, OverrideValue], Sequence[str]]
+
+
+def _value_text(key: str, value: Any) -> str:
+    """An override value as task-language text: strings as they are (`"merge(min)"`,
+    `'"dense"'`), booleans as `true`/`false`, numbers as literals, lists as `[a, b]`."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_value_text(key, v) for v in value) + "]"
+    raise TypeError(
+        f"override `{key}`: the value must be task-language text (a str), a bool, an int or a float, "
+        f"got {type(value).__name__}"
+    )
+
+
+def _override_list(overrides: Overrides | None) -> tuple[str, ...]:
+    """`block.key=value` strings from a mapping (`{"learn.timesteps": 10000}`) or a sequence
+    (`["learn.timesteps=10000"]`)."""
+    if overrides is None:
+        return ()
+    if isinstance(overrides, Mapping):
+        out = []
+        for k, v in overrides.items():
+            if not isinstance(k, str):
+                raise TypeError(f"override keys must be strings such as 'learn.timesteps', got {k!r}")
+            out.append(f"{k}={_value_text(k, v)}")
+        return tuple(out)
+    if isinstance(overrides, (str, bytes)):
+        raise TypeError("overrides must be a mapping or a sequence of 'block.key=value' strings, not a str")
+    if not isinstance(overrides, Sequence):
+        kind = type(overrides).__name__
+        raise TypeError(f"overrides must be a mapping or a sequence of 'block.key=value' strings, got {kind}")
+    for o in overrides:
+        if not isinstance(o, str):
+            raise TypeError(f"each override must be a 'block.key=value' string, got {o!r}")
+    return tuple(overrides)
+
+
+def load(path: str | Path, overrides: Overrides | None = None) -> Task:
     """Reads and checks a `.task` file. Raises `FileNotFoundError` with the path, and
-    `CompileError` (a `ValueError`) carrying the diagnostics when it does not check."""
-    return Task(_stlc._load(Path(path)), ("load", str(path)))
+    `CompileError` (a `ValueError`) carrying the diagnostics when it does not check.
+
+    `overrides` replace settings of the `demos`, `reward` and `learn` blocks and the env
+    options, checked exactly as if written in the file (the CLI's `--set`): a mapping
+    `{"learn.timesteps": 10000, "learn.frontier": "merge(min)"}` or a sequence
+    `["learn.timesteps=10000"]`. String values are task-language text, so a string
+    setting keeps its quotes: `{"env.reward_type": '"dense"'}`."""
+    items = _override_list(overrides)
+    inner = _stlc._load(Path(path), list(items) if items else None)
+    return Task(inner, ("load", str(path), items))
 
 
-def compile(source: str, name: str = "<string>", base_dir: str | Path | None = None) -> Task:
-    """Checks a task given as text. `base_dir` resolves relative paths (demo files)."""
+def compile(
+    source: str,
+    name: str = "<string>",
+    base_dir: str | Path | None = None,
+    overrides: Overrides | None = None,
+) -> Task:
+    """Checks a task given as text. `base_dir` resolves relative paths (demo files);
+    `overrides` as for `load`."""
     if not isinstance(source, str):
         raise TypeError(f"source must be a string, got {type(source).__name__}")
     base = None if base_dir is None else str(base_dir)
-    inner = _stlc._compile(source, name, None if base is None else Path(base))
-    return Task(inner, ("compile", source, name, base))
+    items = _override_list(overrides)
+    inner = _stlc._compile(source, name, None if base is None else Path(base), list(items) if items else None)
+    return Task(inner, ("compile", source, name, base, items))
 
 
 def _rebuild(how: str, *args: Any) -> Task:
-    return load(args[0]) if how == "load" else compile(*args)
+    if how == "load":
+        return load(args[0], args[1] if len(args) > 1 else None)
+    return compile(*args)

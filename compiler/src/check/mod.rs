@@ -13,6 +13,7 @@ use crate::config::{self, Const};
 use crate::diagnostic::{Diagnostic, Sink};
 use crate::envs::{self, EnvSchema};
 use crate::hir::{self, Binding, Formula, Term};
+use crate::overrides::{self, OverrideSource, Overrides};
 use crate::suggest;
 use crate::syntax_errors::syntax_diagnostic;
 use crate::types::Ty;
@@ -24,6 +25,8 @@ pub struct CheckOutput {
     /// The checked task, when there were no errors.
     pub task: Option<hir::Task>,
     pub diagnostics: Vec<Diagnostic>,
+    /// The text of the overrides, when there were any: diagnostics may point into it.
+    pub overrides: Option<OverrideSource>,
 }
 
 impl CheckOutput {
@@ -35,12 +38,19 @@ impl CheckOutput {
 /// Checks the source of a `.task` file. `base_dir` resolves relative paths (demo files);
 /// `None` skips file-existence checks (e.g. an unsaved editor buffer).
 pub fn check_source(src: &str, base_dir: Option<&Path>) -> CheckOutput {
+    check_source_with(src, base_dir, &Overrides::default())
+}
+
+/// [`check_source`] with `block.key=value` overrides applied to the file before checking
+/// (see [`crate::overrides`]); diagnostics about them point into `out.overrides`.
+pub fn check_source_with(src: &str, base_dir: Option<&Path>, overrides: &Overrides) -> CheckOutput {
     let mut sink = Sink::default();
-    let parsed = g::parse_file(src);
+    let mut parsed = g::parse_file(src);
     let had_syntax_errors = !parsed.errors.is_empty();
     for e in &parsed.errors {
         sink.push(syntax_diagnostic(e, src));
     }
+    let set = overrides::apply(&mut parsed.tree, src.len(), overrides, &mut sink);
     let tasks = &parsed.tree.tasks;
     if tasks.is_empty() {
         if !had_syntax_errors {
@@ -57,6 +67,7 @@ pub fn check_source(src: &str, base_dir: Option<&Path>) -> CheckOutput {
         return CheckOutput {
             task: None,
             diagnostics: sink.finish(),
+            overrides: set,
         };
     }
     for extra in &tasks[1..] {
@@ -80,6 +91,7 @@ pub fn check_source(src: &str, base_dir: Option<&Path>) -> CheckOutput {
     CheckOutput {
         task,
         diagnostics: sink.finish(),
+        overrides: set,
     }
 }
 
