@@ -8,9 +8,12 @@ use clap::{Parser, Subcommand, ValueEnum};
 use codespan_reporting::term::termcolor::{ColorChoice, StandardStream};
 use serde_json::json;
 
-use stlc_compiler::{check_path, codes::Code, envs, render, show, Severity};
+use stlc_compiler::{
+    check_path_with, codes::Code, envs, render, show, CheckOutput, Overrides, Severity, SourceFile,
+};
 
 mod eval;
+mod launch;
 
 #[derive(Parser)]
 #[command(
@@ -42,6 +45,14 @@ enum Color {
     Never,
 }
 
+#[derive(Copy, Clone, PartialEq, Eq, ValueEnum)]
+enum DemoSourceArg {
+    /// The environment's scripted controller.
+    Scripted,
+    /// An RL expert trained on the environment's dense reward.
+    Expert,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Check task files and report every mistake.
@@ -55,6 +66,12 @@ enum Command {
         /// Also print the optimised IR of each task that checks.
         #[arg(long, value_enum)]
         emit: Option<Emit>,
+        /// Override a setting as if it were written in the file: `block.key=value`, the
+        /// block `demos`, `reward`, `learn` or `env` (its options), the value in the task
+        /// language (`learn.timesteps=10000`, `learn.frontier='merge(min)'`,
+        /// `env.reward_type='"dense"'`). Repeatable; a later one wins.
+        #[arg(long = "set", value_name = "BLOCK.KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Evaluate robustness on a trace (CSV with a header row, or .npz): each spec of a
     /// task, or an ad-hoc formula with --formula.
@@ -80,6 +97,77 @@ enum Command {
         file: PathBuf,
         #[arg(long, value_enum, default_value_t = Format::Human)]
         format: Format,
+        /// Override a setting (`block.key=value`, as for `stlc check`), to see the
+        /// effective configuration. Repeatable.
+        #[arg(long = "set", value_name = "BLOCK.KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Learn a reward and a policy for a task with AL-STL.
+    ///
+    /// Checks the task (with the --set overrides) and reports its mistakes like `stlc
+    /// check`; when it checks, runs `python -m stlc.learn run` with the arguments exactly
+    /// as given. The Python interpreter is $STLC_PYTHON, else python3 or python next to
+    /// this stlc (as installed in .venv/bin), else python3 on PATH. Exit code: Python's;
+    /// 1 when the task does not check, 2 for usage errors or when no Python with the stlc
+    /// module can be found (`make quickstart` installs it).
+    #[command(after_help = "Further flags are passed to `python -m stlc.learn run` unchanged.")]
+    Run {
+        /// The task file.
+        task: PathBuf,
+        /// The run directory: checkpoints, logs, the learned reward and policy.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Override a setting (`block.key=value`, as for `stlc check`). Repeatable.
+        #[arg(long = "set", value_name = "BLOCK.KEY=VALUE")]
+        set: Vec<String>,
+        /// Training seed (default: `learn.seed`).
+        #[arg(long, value_name = "N")]
+        seed: Option<u64>,
+        /// Continue an interrupted run from its directory.
+        #[arg(long, value_name = "DIR")]
+        resume: Option<PathBuf>,
+        /// Further arguments for `python -m stlc.learn run`, passed through unchanged.
+        #[arg(
+            trailing_var_arg = true,
+            allow_hyphen_values = true,
+            value_name = "ARGS",
+            hide = true
+        )]
+        rest: Vec<std::ffi::OsString>,
+    },
+    /// Generate a task's demonstration set (scripted controller or RL expert).
+    ///
+    /// Checks the task (with the --set overrides) like `stlc check`; when it checks, runs
+    /// `python -m stlc.learn demos` with the arguments exactly as given (the interpreter
+    /// is found as for `stlc run`). The set is written to `demos.path` (default
+    /// demos/<task name>.npz next to the task file) unless --out says otherwise.
+    #[command(after_help = "Further flags are passed to `python -m stlc.learn demos` unchanged.")]
+    Demos {
+        /// The task file.
+        task: PathBuf,
+        /// Number of demonstrations (default: `demos.count`).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+        count: Option<u64>,
+        /// Where to write the set (default: `demos.path`).
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Who demonstrates (default: `demos.source`).
+        #[arg(long, value_enum)]
+        source: Option<DemoSourceArg>,
+        /// Seed for generating (default: `demos.seed`).
+        #[arg(long, value_name = "N")]
+        seed: Option<u64>,
+        /// Override a setting (`block.key=value`, as for `stlc check`). Repeatable.
+        #[arg(long = "set", value_name = "BLOCK.KEY=VALUE")]
+        set: Vec<String>,
+        /// Further arguments for `python -m stlc.learn demos`, passed through unchanged.
+        #[arg(
+            trailing_var_arg = true,
+            allow_hyphen_values = true,
+            value_name = "ARGS",
+            hide = true
+        )]
+        rest: Vec<std::ffi::OsString>,
     },
     /// Explain a diagnostic code (`stlc explain E0023`), list all codes, or list the
     /// built-in environments (`stlc explain envs`).
@@ -112,7 +200,8 @@ fn main() -> ExitCode {
             format,
             color,
             emit,
-        } => check(&files, format, color, emit),
+            set,
+        } => check(&files, format, color, emit, &Overrides::new("--set", set)),
         Command::Eval {
             task,
             formula,
@@ -128,7 +217,11 @@ fn main() -> ExitCode {
             dt,
             format == Format::Json,
         ),
-        Command::Show { file, format } => show_task(&file, format),
+        Command::Show { file, format, set } => {
+            show_task(&file, format, &Overrides::new("--set", set))
+        }
+        Command::Run { task, .. } => learn("run", &task),
+        Command::Demos { task, .. } => learn("demos", &task),
         Command::Explain { code } => explain(code.as_deref()),
         Command::Lsp { stdio: _ } => stlc_compiler::lsp::run_stdio(),
         Command::Fmt { files, check } => fmt(&files, check),
@@ -149,12 +242,42 @@ fn color_choice(color: Color) -> ColorChoice {
     }
 }
 
-fn check(files: &[PathBuf], format: Format, color: Color, emit: Option<Emit>) -> u8 {
+/// Errors and warnings among a file's diagnostics.
+fn tally(out: &CheckOutput) -> (usize, usize) {
+    let e = out
+        .diagnostics
+        .iter()
+        .filter(|d| d.severity == Severity::Error)
+        .count();
+    (e, out.diagnostics.len() - e)
+}
+
+/// `FILE: 2 errors, 1 warning`.
+fn error_summary(file: &SourceFile, e: usize, w: usize) -> String {
+    format!(
+        "{}: {e} error{}{}",
+        file.name,
+        plural(e),
+        if w > 0 {
+            format!(", {w} warning{}", plural(w))
+        } else {
+            String::new()
+        }
+    )
+}
+
+fn check(
+    files: &[PathBuf],
+    format: Format,
+    color: Color,
+    emit: Option<Emit>,
+    overrides: &Overrides,
+) -> u8 {
     let mut stderr = StandardStream::stderr(color_choice(color));
     let mut all = Vec::new();
     let (mut errors, mut warnings, mut io_failed) = (0usize, 0usize, false);
     for path in files {
-        let (file, out) = match check_path(path) {
+        let (file, out) = match check_path_with(path, overrides) {
             Ok(r) => r,
             Err(e) => {
                 eprintln!("error: {e}");
@@ -162,17 +285,13 @@ fn check(files: &[PathBuf], format: Format, color: Color, emit: Option<Emit>) ->
                 continue;
             }
         };
-        let e = out
-            .diagnostics
-            .iter()
-            .filter(|d| d.severity == Severity::Error)
-            .count();
-        let w = out.diagnostics.len() - e;
+        let (e, w) = tally(&out);
         errors += e;
         warnings += w;
+        let sources = render::Sources::new(&file, out.overrides.as_ref());
         match format {
             Format::Human => {
-                render::render_to(&mut stderr, &file, &out.diagnostics);
+                render::render_to(&mut stderr, sources, &out.diagnostics);
                 if e == 0 {
                     let extra = if w > 0 {
                         format!(" ({w} warning{})", plural(w))
@@ -184,22 +303,13 @@ fn check(files: &[PathBuf], format: Format, color: Color, emit: Option<Emit>) ->
                         print!("{}", stlc_compiler::ir::lower_task(task, true));
                     }
                 } else {
-                    eprintln!(
-                        "{}: {e} error{}{}",
-                        file.name,
-                        plural(e),
-                        if w > 0 {
-                            format!(", {w} warning{}", plural(w))
-                        } else {
-                            String::new()
-                        }
-                    );
+                    eprintln!("{}", error_summary(&file, e, w));
                 }
             }
             Format::Json => all.extend(
                 out.diagnostics
                     .iter()
-                    .map(|d| render::diagnostic_json(&file, d)),
+                    .map(|d| render::diagnostic_json(sources, d)),
             ),
         }
     }
@@ -224,8 +334,8 @@ fn plural(n: usize) -> &'static str {
     }
 }
 
-fn show_task(path: &Path, format: Format) -> u8 {
-    let (file, out) = match check_path(path) {
+fn show_task(path: &Path, format: Format, overrides: &Overrides) -> u8 {
+    let (file, out) = match check_path_with(path, overrides) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {e}");
@@ -233,7 +343,8 @@ fn show_task(path: &Path, format: Format) -> u8 {
         }
     };
     let mut stderr = StandardStream::stderr(color_choice(Color::Auto));
-    render::render_to(&mut stderr, &file, &out.diagnostics);
+    let sources = render::Sources::new(&file, out.overrides.as_ref());
+    render::render_to(&mut stderr, sources, &out.diagnostics);
     let Some(task) = out.task else {
         eprintln!("{}: does not check; fix the errors above", file.name);
         return EXIT_ERRORS;
@@ -246,6 +357,33 @@ fn show_task(path: &Path, format: Format) -> u8 {
         ),
     }
     EXIT_CLEAN
+}
+
+/// `stlc run` / `stlc demos`: check the task with the overrides (diagnostics as `stlc
+/// check` prints them, all on stderr so stdout stays Python's), then hand over to
+/// `python -m stlc.learn COMMAND` with the arguments exactly as given.
+fn learn(command: &str, task: &Path) -> u8 {
+    let args = launch::original_args(command);
+    let overrides = Overrides::new("--set", launch::set_values(&args));
+    let (file, out) = match check_path_with(task, &overrides) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_USAGE;
+        }
+    };
+    let mut stderr = StandardStream::stderr(color_choice(Color::Auto));
+    let sources = render::Sources::new(&file, out.overrides.as_ref());
+    render::render_to(&mut stderr, sources, &out.diagnostics);
+    let (e, w) = tally(&out);
+    if e > 0 || out.task.is_none() {
+        eprintln!("{}", error_summary(&file, e, w));
+        return EXIT_ERRORS;
+    }
+    if w > 0 {
+        eprintln!("{}: ok ({w} warning{})", file.name, plural(w));
+    }
+    launch::hand_over(command, &args)
 }
 
 fn explain(code: Option<&str>) -> u8 {

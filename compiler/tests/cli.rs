@@ -236,3 +236,347 @@ fn emit_ir() {
     // `d <= 0.2` is shared by both specs.
     assert_eq!(s.matches("sub %1, %0").count(), 1, "{s}");
 }
+
+fn stlc_with(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_stlc"));
+    cmd.args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .env("NO_COLOR", "1")
+        .env_remove("STLC_PYTHON");
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.output().expect("run stlc")
+}
+
+/// A fresh, empty scratch folder for one test.
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("stlc-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    dir
+}
+
+#[test]
+fn overrides_change_the_effective_config() {
+    let out = stlc(&[
+        "show",
+        "--format",
+        "json",
+        "tasks/panda_reach.task",
+        "--set",
+        "learn.timesteps=10000",
+        "--set",
+        "learn.frontier=merge(min)",
+        "--set",
+        "learn.net=[16, 16]",
+        "--set",
+        "reward.model=mlp[8]",
+        "--set",
+        "env.reward_type=\"dense\"",
+        "--set",
+        "learn.cycles=2",
+        "--set",
+        "learn.cycles=4",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["learn"]["timesteps"], 10000);
+    assert_eq!(doc["learn"]["frontier"], "merge(min)");
+    assert_eq!(doc["learn"]["net"], serde_json::json!([16, 16]));
+    assert_eq!(doc["reward"]["model"], "mlp[8]");
+    assert_eq!(doc["env"]["options"]["reward_type"], "dense");
+    // A later override of the same key wins; untouched keys keep the file's values.
+    assert_eq!(doc["learn"]["cycles"], 4);
+    assert_eq!(doc["learn"]["gamma"], 0.95);
+    let out = stlc(&[
+        "check",
+        "tasks/door.task",
+        "tasks/frozenlake4x4.task",
+        "--set",
+        "demos.count=7",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert_eq!(text(&out.stdout).matches(": ok").count(), 2);
+}
+
+/// The rendered diagnostic of one bad override: exit 1, the code, `--set:LINE:COL`, and
+/// the caret line under the bad text.
+fn bad_override(set: &str, code: &str, at: &str, caret: &str) -> String {
+    let out = stlc(&["check", "tasks/panda_reach.task", "--set", set]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains(&format!("error[{code}]")), "{set}: {err}");
+    assert!(err.contains(&format!("┌─ --set:{at}")), "{set}: {err}");
+    assert!(err.contains(&format!("1 │ {set}")), "{set}: {err}");
+    assert!(
+        err.lines()
+            .any(|l| l.trim_end() == format!("  │ {caret}").trim_end()
+                || l.starts_with(&format!("  │ {caret} "))),
+        "{set}: no caret `{caret}` in\n{err}"
+    );
+    err
+}
+
+#[test]
+fn bad_overrides_point_into_the_override() {
+    let err = bad_override("lern.timesteps=5", "E0070", "1:1", "^^^^");
+    assert!(err.contains("unknown block `lern`"), "{err}");
+    assert!(err.contains("did you mean `learn`?"), "{err}");
+    let err = bad_override("learn.timestep=5", "E0026", "1:7", "      ^^^^^^^^");
+    assert!(err.contains("did you mean `timesteps`?"), "{err}");
+    let err = bad_override("learn.timesteps", "E0070", "1:1", "^^^^^^^^^^^^^^^");
+    assert!(err.contains("has no `=`"), "{err}");
+    let err = bad_override("timesteps=5", "E0070", "1:1", "^^^^^^^^^");
+    assert!(err.contains("did you mean `learn.timesteps`?"), "{err}");
+    bad_override("learn.timesteps=", "E0070", "1:16", "               ^");
+    let err = bad_override(
+        "learn.timesteps=fast",
+        "E0060",
+        "1:17",
+        "                ^^^^",
+    );
+    assert!(
+        err.contains("expects an integer >= 1, found a name"),
+        "{err}"
+    );
+    bad_override("learn.gamma=1.5", "E0061", "1:13", "            ^^^");
+    bad_override(
+        "learn.frontier=merge(median)",
+        "E0065",
+        "1:16",
+        "               ^^^^^^^^^^^^^",
+    );
+    bad_override("learn.net=[64 64]", "E0003", "1:15", "              ^^");
+    let err = bad_override(
+        "env.reward_type=dense",
+        "E0060",
+        "1:17",
+        "                ^^^^^",
+    );
+    assert!(err.contains("write it as a string: `\"dense\"`"), "{err}");
+}
+
+#[test]
+fn override_diagnostics_in_json_name_the_override_source() {
+    let out = stlc(&[
+        "check",
+        "--format",
+        "json",
+        "tasks/panda_reach.task",
+        "--set",
+        "learn.seed=0",
+        "--set",
+        "learn.cycles=300000",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The rule ties the file's timesteps to the override's cycles.
+    let d = &doc["diagnostics"][0];
+    assert_eq!(d["code"], "E0061");
+    assert_eq!(d["file"], "tasks/panda_reach.task");
+    assert_eq!(d["labels"][0]["file"], "--set");
+    assert_eq!(d["labels"][0]["range"]["start"]["line"], 2);
+    assert_eq!(d["labels"][0]["range"]["start"]["column"], 14);
+    let out = stlc(&[
+        "check",
+        "--format",
+        "json",
+        "tasks/panda_reach.task",
+        "--set",
+        "learn.seed=-1",
+    ]);
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let d = &doc["diagnostics"][0];
+    assert_eq!(d["file"], "--set");
+    assert_eq!(d["range"]["start"]["column"], 12);
+    assert_eq!(d["range"]["end"]["column"], 14);
+}
+
+#[test]
+fn show_resolves_the_demo_path() {
+    let out = stlc(&["show", "--format", "json", "tasks/door.task"]);
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let path = std::path::PathBuf::from(doc["demos"]["path"].as_str().unwrap());
+    assert!(path.is_absolute(), "{}", path.display());
+    assert!(path.ends_with("tasks/demos/door.npz"), "{}", path.display());
+    let out = stlc(&[
+        "show",
+        "tasks/door.task",
+        "--set",
+        "demos.path=\"recorded/door5.npz\"",
+    ]);
+    let s = text(&out.stdout);
+    assert!(s.contains("tasks/recorded/door5.npz"), "{s}");
+}
+
+#[test]
+fn run_and_demos_document_their_flags() {
+    let out = stlc(&["run", "--help"]);
+    assert_eq!(out.status.code(), Some(0));
+    let s = text(&out.stdout);
+    for flag in ["--out", "--set", "--seed", "--resume", "STLC_PYTHON"] {
+        assert!(s.contains(flag), "{flag} in {s}");
+    }
+    let out = stlc(&["demos", "--help"]);
+    let s = text(&out.stdout);
+    for flag in [
+        "--count", "--out", "--source", "--seed", "--set", "scripted", "expert",
+    ] {
+        assert!(s.contains(flag), "{flag} in {s}");
+    }
+}
+
+#[test]
+fn run_does_not_start_python_when_the_task_does_not_check() {
+    let out = stlc_with(
+        &[
+            "run",
+            "tests/fixtures/diagnostics/18_unknown_obs_field.task",
+        ],
+        &[("STLC_PYTHON", "/nonexistent")],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(err.contains("error[E0023]"), "{err}");
+    assert!(!err.contains("/nonexistent"), "{err}");
+    // A bad override stops it too, with the same diagnostics as `stlc check`.
+    let out = stlc_with(
+        &[
+            "demos",
+            "tasks/door.task",
+            "--count",
+            "3",
+            "--set",
+            "demos.count=0",
+        ],
+        &[("STLC_PYTHON", "/nonexistent")],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("error[E0061]") && err.contains("--set:1:13"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn run_without_an_interpreter_says_what_was_tried() {
+    for cmd in ["run", "demos"] {
+        let out = stlc_with(
+            &[cmd, "tasks/door.task"],
+            &[("STLC_PYTHON", "/nonexistent")],
+        );
+        assert_eq!(out.status.code(), Some(2));
+        let err = text(&out.stderr);
+        assert!(err.contains("`/nonexistent` (from STLC_PYTHON)"), "{err}");
+        assert!(err.contains("make quickstart"), "{err}");
+    }
+    // A missing task file is a usage error, before any interpreter is looked for.
+    let out = stlc_with(&["run", "no/such.task"], &[("STLC_PYTHON", "/nonexistent")]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("no/such.task"));
+}
+
+/// A stand-in interpreter: passes the probe (`-c ...`), then prints its arguments and
+/// exits 7.
+#[cfg(unix)]
+fn fake_python(path: &std::path::Path) {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::write(
+        path,
+        "#!/bin/sh\nif [ \"$1\" = \"-c\" ]; then exit 0; fi\necho \"ARGS: $*\"\nexit 7\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o755)).unwrap();
+}
+
+#[cfg(unix)]
+#[test]
+fn run_hands_every_argument_to_python_and_returns_its_exit_code() {
+    let dir = scratch("passthrough");
+    let py = dir.join("python3");
+    fake_python(&py);
+    let out = stlc_with(
+        &[
+            "run",
+            "tasks/door.task",
+            "--out",
+            "runs/x",
+            "--future-flag",
+            "3",
+            "--set",
+            "learn.seed=4",
+            "--seed",
+            "1",
+        ],
+        &[("STLC_PYTHON", py.to_str().unwrap())],
+    );
+    assert_eq!(out.status.code(), Some(7), "{}", text(&out.stderr));
+    assert_eq!(
+        text(&out.stdout).trim(),
+        "ARGS: -m stlc.learn run tasks/door.task --out runs/x --future-flag 3 --set learn.seed=4 --seed 1"
+    );
+    // A --set after a flag stlc does not know is still checked.
+    let out = stlc_with(
+        &[
+            "demos",
+            "tasks/door.task",
+            "--future-flag",
+            "--set",
+            "demos.seed=x",
+        ],
+        &[("STLC_PYTHON", py.to_str().unwrap())],
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(out.stdout.is_empty());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[cfg(unix)]
+#[test]
+fn run_finds_the_python_next_to_stlc() {
+    let dir = scratch("beside");
+    let exe = dir.join("stlc");
+    std::fs::copy(env!("CARGO_BIN_EXE_stlc"), &exe).unwrap();
+    fake_python(&dir.join("python3"));
+    let out = Command::new(&exe)
+        .args(["demos", "tasks/door.task", "--count", "2"])
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .env_remove("STLC_PYTHON")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(7), "{}", text(&out.stderr));
+    assert_eq!(
+        text(&out.stdout).trim(),
+        "ARGS: -m stlc.learn demos tasks/door.task --count 2"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[cfg(unix)]
+#[test]
+fn run_with_a_python_that_lacks_stlc_says_so() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch("nostlc");
+    let py = dir.join("python3");
+    std::fs::write(
+        &py,
+        "#!/bin/sh\necho \"ModuleNotFoundError: No module named 'stlc'\" >&2\nexit 3\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&py, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let out = stlc_with(
+        &["run", "tasks/door.task"],
+        &[("STLC_PYTHON", py.to_str().unwrap())],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("cannot import the stlc module: ModuleNotFoundError"),
+        "{err}"
+    );
+    assert!(err.contains("make quickstart"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
