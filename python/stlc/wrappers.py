@@ -244,6 +244,13 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
     For goal environments (HER), `compute_reward(achieved_goal, desired_goal, info)` calls
     `goal_reward_fn` (no bonus) so relabelled transitions get the learned reward.
 
+    `shaping_gamma=γ` turns the learned state reward R into the potential-based form
+    r = γ·R(x') − R(x) (Ng et al. 1999), x the previous step's input: the return then
+    telescopes, so a policy cannot farm a positive state reward by lingering near the goal
+    instead of finishing (see docs/algorithm.md). With inputs given, every step's info has
+    `reward_input` (x') and `reward_input_prev` (x), so a replay buffer can be relabelled
+    when the reward model changes.
+
     `info["env_reward"]` keeps the environment's reward; the last step of an episode has
     `info["stl_bonus"]` (the unscaled bonus). `set_reward(...)` swaps the callables between
     learning cycles (SB3: `vec_env.env_method("set_reward", fn)`).
@@ -258,6 +265,7 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
         *,
         goal_reward_fn: GoalRewardFn | None = None,
         inputs: Inputs = "obs",
+        shaping_gamma: float | None = None,
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self,
@@ -266,6 +274,7 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
             beta=beta,
             goal_reward_fn=Shared(goal_reward_fn),
             inputs=inputs,
+            shaping_gamma=shaping_gamma,
             _disable_deepcopy=True,
         )
         gym.Wrapper.__init__(self, env)
@@ -273,6 +282,9 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
         self.bonus_fn = unshare(bonus_fn)
         self.beta = float(beta)
         self.goal_reward_fn = unshare(goal_reward_fn)
+        self.shaping_gamma = None if shaping_gamma is None else float(shaping_gamma)
+        self._prev: Any = None
+        self._prev_r = 0.0
         self._getters: list[tuple[slice, Callable[[], Any]]] = []
         self._x: np.ndarray | None = None
         if isinstance(inputs, str):
@@ -300,6 +312,8 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
         """Replace the callables given (those left None stay as they are)."""
         if reward_fn is not None:
             self.reward_fn = reward_fn
+            if self._prev is not None:
+                self._prev_r = float(reward_fn(self._prev))
         if bonus_fn is not None:
             self.bonus_fn = bonus_fn
         if beta is not None:
@@ -319,6 +333,8 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
+        self._prev = self._input(obs)
+        self._prev_r = 0.0 if self.reward_fn is None else float(self.reward_fn(self._prev))
         if self.bonus_fn is not None:
             self._obs = [obs]
             self._actions = []
@@ -328,7 +344,17 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         obs, env_reward, terminated, truncated, info = self.env.step(action)
         info["env_reward"] = env_reward
-        reward = float(env_reward) if self.reward_fn is None else float(self.reward_fn(self._input(obs)))
+        if self.reward_fn is None:
+            reward = float(env_reward)
+        else:
+            x = self._input(obs)
+            r = float(self.reward_fn(x))
+            reward = r if self.shaping_gamma is None else self.shaping_gamma * r - self._prev_r
+            self._prev_r = r
+            if self._x is not None:
+                info["reward_input"] = x
+                info["reward_input_prev"] = self._prev
+            self._prev = x
         if self.bonus_fn is not None:
             self._obs.append(obs)
             self._actions.append(np.array(action))

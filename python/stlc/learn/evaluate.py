@@ -1,0 +1,52 @@
+"""The paper's evaluation protocol: `episodes` episodes for each of the `seeds` (20 × 5),
+scored by the environment's own success criterion (robosuite `_check_success`, panda-gym
+`is_success`, the FrozenLake goal tile) and by whether every spec holds."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..envs import make as make_env
+from .episode import Episode, rollout
+from .frontier import score
+
+__all__ = ["evaluate"]
+
+
+def evaluate(task: Any, policy: Any, seeds: Sequence[int], episodes: int) -> dict[str, Any]:
+    """Success and spec satisfaction of `policy` (obs -> action). For each seed s the env
+    is built with seed s and the first reset is seeded with s; the later resets follow
+    from it (reproducible per seed)."""
+    per_seed = []
+    all_eps: list[Episode] = []
+    for s in seeds:
+        env = make_env(task, seed=int(s))
+        eps = [
+            rollout(env, policy, seed=int(s) if j == 0 else None, record_obs=False) for j in range(episodes)
+        ]
+        env.close()
+        sc = score(task, eps)
+        per_seed.append(
+            {
+                "seed": int(s),
+                "success_rate": float(sc.success.mean()),
+                "spec_satisfaction": float(sc.satisfied.mean()),
+                "mean_length": float(sc.lengths.mean() - 1),
+            }
+        )
+        all_eps += eps
+    sc = score(task, all_eps)
+    return {
+        "success_rate": float(sc.success.mean()),
+        "spec_satisfaction": float(sc.satisfied.mean()),
+        "episodes": len(all_eps),
+        "per_seed": per_seed,
+        "success_rate_std_over_seeds": float(np.std([p["success_rate"] for p in per_seed])),
+        "mean_length": float(sc.lengths.mean() - 1),
+        "spec_holds": {n: float(np.mean(sc.raw[:, i] >= 0)) for i, n in enumerate(task.spec_names)},
+        "mean_robustness": {n: float(np.mean(sc.normalized[:, i])) for i, n in enumerate(task.spec_names)},
+        "mean_pga": float(sc.pga.mean()),
+    }

@@ -1,0 +1,77 @@
+"""What the reward model reads: the raw reward inputs, or the task's signals computed
+from them.
+
+The reward inputs x (`task.reward.inputs`, e.g. achieved and desired goal) are what the
+environment gives; `LearnedReward` and HER hand them to the reward. A model fitted on raw
+goal coordinates from five demonstrations has seen five goals and does not generalise to
+a sixth (measured: on held-out Reach goals it ranks a state 1 cm from the goal above one
+25 cm away about half the time). The specs' own signals (here d = ‖achieved − desired‖)
+are the quantities the demonstrations were ranked by, and they are the same function of
+the state for every goal. So, when the signals can be computed from the reward inputs,
+the model reads the signals (`features = signals`, the default); `features = inputs`
+keeps the raw inputs (the paper's literal setting).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+from ..envs import field_shape
+
+__all__ = ["Featurizer"]
+
+
+class Featurizer:
+    """Maps reward inputs (B, D_in) -> model features (B, D_feat)."""
+
+    def __init__(self, task: Any, mode: str | None = None) -> None:
+        self.task = task
+        fields = {f.name: f for f in task.env.fields}
+        self.inputs = list(task.reward.inputs)
+        self.slices: dict[str, tuple[slice, tuple[int, ...]]] = {}
+        start = 0
+        for name in self.inputs:
+            shape = field_shape(fields[name].type)
+            size = int(np.prod(shape, dtype=np.int64))
+            self.slices[name] = (slice(start, start + size), shape)
+            start += size
+        self.input_dim = start
+        mode = mode or getattr(task.reward, "features", None) or os.environ.get("STLC_FEATURES", "signals")
+        readable = set(task.fields_read) <= set(self.inputs)
+        self.mode = "signals" if mode == "signals" and readable else "inputs"
+        self.signals = [s.name for s in task.signals]
+
+    def __call__(self, x: Any) -> np.ndarray:
+        X = np.asarray(x, dtype=np.float64)
+        single = X.ndim == 1
+        X = np.atleast_2d(X)
+        if X.shape[1] != self.input_dim:
+            raise ValueError(
+                f"reward input has width {X.shape[1]}, expected {self.input_dim} ({self.inputs})"
+            )
+        if self.mode == "inputs":
+            return X[0] if single else X
+        cols = {n: X[:, s].reshape(len(X), *shape) for n, (s, shape) in self.slices.items()}
+        sig = self.task.signals_from_obs({n: cols[n] for n in self.task.fields_read})
+        out = np.concatenate(
+            [np.asarray(sig[n], dtype=np.float64).reshape(len(X), -1) for n in self.signals], axis=1
+        )
+        return out[0] if single else out
+
+
+class FeatureModel:
+    """A reward model behind a featurizer: `predict(raw inputs)`."""
+
+    def __init__(self, model: Any, featurizer: Featurizer, offset: float = 0.0) -> None:
+        self.model = model
+        self.featurizer = featurizer
+        self.offset = float(offset)
+
+    def predict(self, x: Any) -> Any:
+        return self.model.predict(self.featurizer(x)) - self.offset
+
+    def save(self, path: Any) -> None:
+        self.model.save(path)

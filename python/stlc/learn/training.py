@@ -1,0 +1,342 @@
+"""The RL side of AL-STL: the training environment, the SB3 / sb3-contrib agent a task
+names, and relabelling the replay buffer when the reward model changes.
+
+The training env of one worker is
+
+    Monitor(LearnedReward(SignalRecorder(stlc.envs.make(task)), R, PGA bonus))
+
+inside a `DummyVecEnv` and a `VecNormalize` (observations and rewards, as the paper's
+§4.3 says). Every worker shares one `RewardHolder`, so swapping the reward model between
+cycles is one assignment (the envs live in this process).
+
+Relabelling: SB3 stores the reward of every real transition in its replay buffer (HER
+calls `compute_reward` only for virtual goals), so after a refit those stored rewards
+belong to the old model. `RewardTape` records, beside the buffer and at the same index,
+the reward model's inputs of each transition and its PGA bonus; `relabel` recomputes
+the stored rewards with the new model from them. PGA depends only on the trajectory, so
+the bonus is kept as it was.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3 import HerReplayBuffer
+
+from ..envs import make as make_task_env
+from ..wrappers import LearnedReward, SignalRecorder, Trajectory
+
+__all__ = [
+    "RewardHolder",
+    "RewardTape",
+    "build_agent",
+    "build_vec_env",
+    "is_off_policy",
+    "policy_fn",
+    "relabel",
+]
+
+OFF_POLICY = ("sac", "tqc")
+
+
+def is_off_policy(algo: str) -> bool:
+    return algo in OFF_POLICY
+
+
+class RewardHolder:
+    """The current reward model, shared by every env of a run. Until the first fit (and
+    for a model-free baseline) it returns 0."""
+
+    def __init__(self, model: Any = None) -> None:
+        self.model = model
+
+    def __call__(self, x: Any) -> Any:
+        if self.model is None:
+            a = np.asarray(x)
+            return 0.0 if a.ndim <= 1 else np.zeros(a.shape[0])
+        return self.model.predict(x)
+
+
+@dataclass
+class EnvSettings:
+    """How the rewards of the training env are formed."""
+
+    form: str
+    shaping_gamma: float | None
+    offset: float
+    pga_lambda: float
+    beta: float
+
+
+def reward_settings(task: Any) -> EnvSettings:
+    import os
+
+    form = getattr(task.reward, "form", None) or os.environ.get("STLC_REWARD_FORM", "potential")
+    return EnvSettings(
+        form=form,
+        shaping_gamma=float(task.learn.gamma) if form == "potential" else None,
+        offset=float(task.reward.range) if form == "offset" else 0.0,
+        pga_lambda=float(task.learn.pga_lambda),
+        beta=float(task.learn.pga_bonus),
+    )
+
+
+def pga_bonus(lam: float) -> Any:
+    """The PGA of the episode's normalised robustness (SignalRecorder puts it in info)."""
+    from .. import pga
+
+    def bonus(traj: Trajectory) -> float:
+        values = traj.info.get("stl_normalized")
+        if values is None:
+            return 0.0
+        return float(pga([float(v) for v in values.values()], lam))
+
+    return bonus
+
+
+def goal_reward(holder: RewardHolder, task: Any, shaping_gamma: float | None) -> Any:
+    """`compute_reward(achieved_goal, desired_goal, infos)` for HER: the learned reward of
+    x = [achieved_goal, desired_goal] (the reward inputs of a goal task). With shaping, the
+    previous step's achieved goal comes from the stored info (`reward_input_prev`)."""
+    inputs = tuple(task.reward.inputs)
+    if inputs != ("achieved_goal", "desired_goal"):
+        raise ValueError(
+            f"HER needs the reward model to read (achieved_goal, desired_goal), but task `{task.name}` "
+            f"sets reward.inputs = {list(inputs)}"
+        )
+
+    def compute(achieved: Any, desired: Any, infos: Any) -> Any:
+        ag = np.asarray(achieved, dtype=np.float64)
+        dg = np.asarray(desired, dtype=np.float64)
+        single = ag.ndim == 1
+        ag2, dg2 = np.atleast_2d(ag), np.atleast_2d(dg)
+        r = np.asarray(holder(np.concatenate([ag2, dg2], axis=1)), dtype=np.float64).reshape(-1)
+        if shaping_gamma is not None:
+            info_list = (
+                [infos] if isinstance(infos, Mapping) else list(np.asarray(infos, dtype=object).ravel())
+            )
+            k = ag2.shape[1]
+            prev = np.stack([np.asarray(i["reward_input_prev"], dtype=np.float64)[:k] for i in info_list])
+            r_prev = np.asarray(holder(np.concatenate([prev, dg2], axis=1)), dtype=np.float64).reshape(-1)
+            r = shaping_gamma * r - r_prev
+        return r[0] if single else r.astype(np.float32)
+
+    return compute
+
+
+class ShapedHerReplayBuffer(HerReplayBuffer):  # type: ignore[misc]
+    """HER for the shaped reward: a virtual transition's reward needs the previous achieved
+    goal, which `compute_reward` sees only through the stored info. So the stored infos
+    are cut down to that (and the truncation flag SB3 reads), which keeps HER's per-sample
+    copy of them cheap."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs["copy_info_dict"] = True
+        super().__init__(*args, **kwargs)
+
+    def add(self, obs: Any, next_obs: Any, action: Any, reward: Any, done: Any, infos: Any) -> None:
+        light = [
+            {
+                "reward_input_prev": i.get("reward_input_prev"),
+                "TimeLimit.truncated": i.get("TimeLimit.truncated", False),
+            }
+            for i in infos
+        ]
+        super().add(obs, next_obs, action, reward, done, light)
+
+
+def make_train_env(task: Any, seed: int, holder: RewardHolder, settings: EnvSettings) -> Any:
+    from stable_baselines3.common.monitor import Monitor
+
+    env: Any = make_task_env(task, seed=seed)
+    env = SignalRecorder(env, task, online=False)
+    env = LearnedReward(
+        env,
+        holder,
+        pga_bonus(settings.pga_lambda),
+        settings.beta,
+        goal_reward_fn=goal_reward(holder, task, settings.shaping_gamma) if task.learn.her else None,
+        inputs=list(task.reward.inputs),
+        shaping_gamma=settings.shaping_gamma,
+    )
+    return Monitor(env, info_keywords=("is_success",))
+
+
+def n_envs_for(task: Any) -> int:
+    # On-policy methods learn from short rollouts of several envs (SB3's usual setting);
+    # off-policy ones take one env (the paper's setting, and HER's simplest).
+    return 1 if is_off_policy(task.learn.algo) else 8
+
+
+def build_vec_env(task: Any, seed: int, holder: RewardHolder) -> Any:
+    """The vectorised, normalised training env."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    settings = reward_settings(task)
+    fns: list[Any] = [
+        (lambda i=i: make_train_env(task, seed + 1000 * i, holder, settings)) for i in range(n_envs_for(task))
+    ]
+    venv = DummyVecEnv(fns)
+    venv.seed(seed)
+    discrete_obs = task.env.kind == "gymnasium"
+    return VecNormalize(
+        venv,
+        norm_obs=bool(task.learn.normalize_obs) and not discrete_obs,
+        norm_reward=bool(task.learn.normalize_reward),
+        gamma=float(task.learn.gamma),
+    )
+
+
+def build_agent(task: Any, venv: Any, seed: int, tensorboard: str | None) -> Any:
+    """The SB3 / sb3-contrib model the task's `learn` block names."""
+    import torch
+
+    lc = task.learn
+    algo = lc.algo
+    policy = "MultiInputPolicy" if task.env.goal_env else "MlpPolicy"
+    common: dict[str, Any] = {
+        "learning_rate": lc.lr,
+        "gamma": lc.gamma,
+        "seed": seed,
+        "verbose": 0,
+        "tensorboard_log": tensorboard,
+        "device": "cpu",
+    }
+    net = list(lc.net)
+    if is_off_policy(algo):
+        kwargs: dict[str, Any] = {
+            **common,
+            "buffer_size": lc.replay_size,
+            "learning_starts": lc.learning_starts,
+            "batch_size": lc.batch,
+            "tau": lc.tau,
+            "policy_kwargs": {"net_arch": net},
+        }
+        if lc.her:
+            if not task.env.goal_env:
+                raise ValueError(f"learn.her = true needs a goal environment; `{task.env.id}` is not one")
+            shaped = reward_settings(task).shaping_gamma is not None
+            kwargs["replay_buffer_class"] = ShapedHerReplayBuffer if shaped else HerReplayBuffer
+            kwargs["replay_buffer_kwargs"] = {"n_sampled_goal": 4, "goal_selection_strategy": "future"}
+        if algo == "tqc":
+            from sb3_contrib import TQC
+
+            return TQC(policy, venv, **kwargs)
+        from stable_baselines3 import SAC
+
+        return SAC(policy, venv, **kwargs)
+    if lc.her:
+        raise ValueError(f"learn.her = true needs an off-policy algorithm (sac, tqc), not {algo}")
+    kwargs = {
+        **common,
+        "n_steps": lc.n_steps,
+        "ent_coef": lc.ent_coef,
+        "policy_kwargs": {"net_arch": net, "activation_fn": torch.nn.Tanh},
+    }
+    if algo == "a2c":
+        from stable_baselines3 import A2C
+
+        return A2C(policy, venv, **kwargs)
+    from stable_baselines3 import PPO
+
+    batch = min(lc.batch, lc.n_steps * venv.num_envs)
+    return PPO(policy, venv, batch_size=batch, **kwargs)
+
+
+class RewardTape:
+    """The reward inputs and PGA bonus of every transition in the replay buffer, at the
+    buffer's own indices (the buffer is a ring; so is the tape)."""
+
+    def __init__(self, size: int, n_envs: int) -> None:
+        self.size = size
+        self.n_envs = n_envs
+        self.x: np.ndarray | None = None
+        self.x_prev: np.ndarray | None = None
+        self.bonus = np.zeros((size, n_envs))
+
+    def record(self, pos: int, infos: list[dict[str, Any]], beta: float) -> None:
+        for i, info in enumerate(infos):
+            x = info.get("reward_input")
+            if x is None:
+                continue
+            if self.x is None or self.x_prev is None:
+                self.x = np.zeros((self.size, self.n_envs, len(x)))
+                self.x_prev = np.zeros_like(self.x)
+            self.x[pos, i] = x
+            self.x_prev[pos, i] = info["reward_input_prev"]
+            self.bonus[pos, i] = beta * float(info.get("stl_bonus", 0.0))
+
+    def save(self, path: Path) -> None:
+        from .episode import write_atomic
+
+        arrays = {"bonus": self.bonus}
+        if self.x is not None and self.x_prev is not None:
+            arrays["x"] = self.x
+            arrays["x_prev"] = self.x_prev
+        write_atomic(path, lambda f: np.savez(f, **arrays))  # type: ignore[arg-type]
+
+    @classmethod
+    def load(cls, path: Path) -> RewardTape:
+        with np.load(path) as d:
+            bonus = d["bonus"]
+            tape = cls(bonus.shape[0], bonus.shape[1])
+            tape.bonus = bonus
+            if "x" in d.files:
+                tape.x, tape.x_prev = d["x"], d["x_prev"]
+        return tape
+
+
+def tape_callback(tape: RewardTape, beta: float) -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Tape(BaseCallback):  # type: ignore[misc]
+        # `_on_step` runs after env.step and before the transition is stored, so the
+        # buffer's `pos` is where this transition is about to go.
+        def _on_step(self) -> bool:
+            buf = getattr(self.model, "replay_buffer", None)
+            if buf is not None:
+                tape.record(int(buf.pos), self.locals["infos"], beta)
+            return True
+
+    return Tape()
+
+
+def relabel(model: Any, tape: RewardTape, holder: RewardHolder, shaping_gamma: float | None) -> int:
+    """Recompute the stored rewards of the replay buffer with the current reward model.
+    Returns how many transitions were relabelled."""
+    buf = getattr(model, "replay_buffer", None)
+    if buf is None or tape.x is None or tape.x_prev is None:
+        return 0
+    n = buf.buffer_size if buf.full else buf.pos
+    if n == 0:
+        return 0
+    x = tape.x[:n].reshape(n * tape.n_envs, -1)
+    r = np.asarray(holder(x), dtype=np.float64).reshape(n, tape.n_envs)
+    if shaping_gamma is not None:
+        xp = tape.x_prev[:n].reshape(n * tape.n_envs, -1)
+        r = shaping_gamma * r - np.asarray(holder(xp), dtype=np.float64).reshape(n, tape.n_envs)
+    buf.rewards[:n] = (r + tape.bonus[:n]).astype(buf.rewards.dtype)
+    return int(n * tape.n_envs)
+
+
+def policy_fn(model: Any, venv: Any, deterministic: bool) -> Any:
+    """obs -> action of the trained policy for a single (unvectorised) env, with the
+    training run's observation normalisation."""
+
+    def act(obs: Any) -> Any:
+        o: Any
+        if isinstance(obs, Mapping):
+            o = {k: np.asarray(v)[None] for k, v in obs.items()}
+        else:
+            o = np.asarray(obs)[None]
+        if getattr(venv, "norm_obs", False):
+            o = venv.normalize_obs(o)
+        action, _ = model.predict(o, deterministic=deterministic)
+        a = action[0]
+        return int(a) if np.ndim(a) == 0 and np.issubdtype(np.asarray(a).dtype, np.integer) else a
+
+    return act
