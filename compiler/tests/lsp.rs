@@ -247,10 +247,12 @@ fn fixtures() -> Vec<PathBuf> {
 fn diagnostics_are_those_of_stlc_check() {
     let mut c = Client::start(vscode_like());
     let mut files = fixtures();
+    // Only the task files: `tasks/demos/` holds generated demonstrations (`demos.path`).
     files.extend(
         std::fs::read_dir(repo().join("tasks"))
             .unwrap()
-            .map(|e| e.unwrap().path()),
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "task")),
     );
     for path in files {
         let text = std::fs::read_to_string(&path).unwrap();
