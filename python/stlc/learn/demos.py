@@ -244,9 +244,11 @@ def _provenance(
             train_seconds=round(rl.train_seconds, 1),
         )
     origin = getattr(task, "_origin", ())
+    overrides = origin[-1] if origin and origin[0] in ("load", "compile") and len(origin) > 2 else None
     return {
         "task": task.name,
         "task_file": str(origin[1]) if origin and origin[0] == "load" else None,
+        "overrides": list(overrides) if overrides else [],
         "env": {"kind": task.env.kind, "id": task.env.id, "options": dict(task.env.options)},
         "expert": expert,
         "seed": seed,
