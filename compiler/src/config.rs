@@ -209,6 +209,8 @@ pub const REWARD_KEYS: &[KeySpec] = &[
     KeySpec::new("sigma", POS, "Standard deviation of those samples (σ).", "0.03"),
     KeySpec::new("epochs", ValueKind::Int { min: 1 }, "Training epochs of the reward model per cycle.", "200"),
     KeySpec::new("lr", float(0.0, false, 1.0, true), "Learning rate of the reward model.", "1e-3"),
+    KeySpec::new("form", ValueKind::Sym(&["state", "offset", "potential"]), "How the learned state reward R enters RL: `state` r = R(s′) (the paper); `offset` r = R(s′) − range, never positive, so an episode that ends on success is not cut short to farm reward; `potential` r = γ·R(s′) − R(s) (potential-based shaping).", "state"),
+    KeySpec::new("features", ValueKind::Sym(&["signals", "inputs"]), "What the reward model reads: the task's signals computed from the reward inputs (the same function of the state for every goal, so it generalises across goals), or the raw `inputs`.", "signals"),
 ];
 
 pub const LEARN_KEYS: &[KeySpec] = &[

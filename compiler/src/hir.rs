@@ -136,6 +136,62 @@ pub enum RewardModel {
     Gp,
 }
 
+/// How the learned state reward R enters RL (`reward.form`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RewardForm {
+    /// r = R(s′), as in the paper.
+    State,
+    /// r = R(s′) − range: never positive.
+    Offset,
+    /// r = γ·R(s′) − R(s): potential-based shaping.
+    Potential,
+}
+
+impl RewardForm {
+    pub fn name(self) -> &'static str {
+        match self {
+            RewardForm::State => "state",
+            RewardForm::Offset => "offset",
+            RewardForm::Potential => "potential",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<RewardForm> {
+        match s {
+            "state" => Some(RewardForm::State),
+            "offset" => Some(RewardForm::Offset),
+            "potential" => Some(RewardForm::Potential),
+            _ => None,
+        }
+    }
+}
+
+/// What the reward model reads (`reward.features`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RewardFeatures {
+    /// The task's signals computed from the reward inputs.
+    Signals,
+    /// The raw observation inputs.
+    Inputs,
+}
+
+impl RewardFeatures {
+    pub fn name(self) -> &'static str {
+        match self {
+            RewardFeatures::Signals => "signals",
+            RewardFeatures::Inputs => "inputs",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<RewardFeatures> {
+        match s {
+            "signals" => Some(RewardFeatures::Signals),
+            "inputs" => Some(RewardFeatures::Inputs),
+            _ => None,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct RewardConfig {
     pub model: RewardModel,
@@ -146,6 +202,8 @@ pub struct RewardConfig {
     pub sigma: f64,
     pub epochs: u32,
     pub lr: f64,
+    pub form: RewardForm,
+    pub features: RewardFeatures,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -251,6 +251,12 @@ pub fn text(task: &Task) -> String {
         r.samples,
         r.sigma
     );
+    let _ = writeln!(
+        o,
+        "    form {}, features {}",
+        r.form.name(),
+        r.features.name()
+    );
     let l = &task.learn;
     let _ = writeln!(
         o,
@@ -337,6 +343,8 @@ pub fn json(task: &Task) -> serde_json::Value {
             "sigma": task.reward.sigma,
             "epochs": task.reward.epochs,
             "lr": task.reward.lr,
+            "form": task.reward.form.name(),
+            "features": task.reward.features.name(),
         },
         "learn": {
             "algo": task.learn.algo.name(),

@@ -117,8 +117,11 @@ fn show_and_explain() {
     let s = text(&out.stdout);
     assert!(s.contains("sample period 0.04 s"), "{s}");
     assert!(s.contains("always (first_time(d <= 0.2) <= 50)"), "{s}");
+    assert!(s.contains("form state, features signals"), "{s}");
     let out = stlc(&["show", "--format", "json", "tasks/door.task"]);
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["reward"]["form"], "state");
+    assert_eq!(doc["reward"]["features"], "signals");
     assert_eq!(doc["learn"]["frontier"], "merge(mean)");
     assert_eq!(doc["env"]["action"]["size"], 7);
     let out = stlc(&["explain", "E0064"]);
@@ -275,6 +278,10 @@ fn overrides_change_the_effective_config() {
         "--set",
         "env.reward_type=\"dense\"",
         "--set",
+        "reward.form=offset",
+        "--set",
+        "reward.features=inputs",
+        "--set",
         "learn.cycles=2",
         "--set",
         "learn.cycles=4",
@@ -285,6 +292,8 @@ fn overrides_change_the_effective_config() {
     assert_eq!(doc["learn"]["frontier"], "merge(min)");
     assert_eq!(doc["learn"]["net"], serde_json::json!([16, 16]));
     assert_eq!(doc["reward"]["model"], "mlp[8]");
+    assert_eq!(doc["reward"]["form"], "offset");
+    assert_eq!(doc["reward"]["features"], "inputs");
     assert_eq!(doc["env"]["options"]["reward_type"], "dense");
     // A later override of the same key wins; untouched keys keep the file's values.
     assert_eq!(doc["learn"]["cycles"], 4);

@@ -87,6 +87,10 @@ class RewardConfig:
     sigma: float
     epochs: int
     lr: float
+    # How the learned state reward enters RL: "state", "offset" or "potential".
+    form: str
+    # What the reward model reads: "signals" or "inputs".
+    features: str
 
 
 @dataclass(frozen=True)
@@ -270,7 +274,15 @@ class Task:
         )
         r = d["reward"]
         self.reward = RewardConfig(
-            r["model"], r["range"], tuple(r["inputs"]), r["samples"], r["sigma"], r["epochs"], r["lr"]
+            r["model"],
+            r["range"],
+            tuple(r["inputs"]),
+            r["samples"],
+            r["sigma"],
+            r["epochs"],
+            r["lr"],
+            r["form"],
+            r["features"],
         )
         lr = dict(d["learn"])
         lr["net"] = tuple(lr["net"])

@@ -12,7 +12,7 @@ use crate::diagnostic::{Diagnostic, Sink};
 use crate::envs::{ActionSpace, EnvSchema};
 use crate::hir::{
     Algo, DemoSource, DemosConfig, FrontierUpdate, LearnConfig, Normalization, RewardConfig,
-    RewardModel, Signal, Statistic,
+    RewardFeatures, RewardForm, RewardModel, Signal, Statistic,
 };
 use crate::suggest;
 
@@ -233,6 +233,14 @@ impl BlockChecker<'_> {
             sigma: get.num("sigma", 0.03),
             epochs: get.int("epochs", 200) as u32,
             lr: get.num("lr", 1e-3),
+            form: get
+                .word("form")
+                .and_then(RewardForm::parse)
+                .unwrap_or(RewardForm::State),
+            features: get
+                .word("features")
+                .and_then(RewardFeatures::parse)
+                .unwrap_or(RewardFeatures::Signals),
         })
     }
 
