@@ -48,6 +48,17 @@ def split_timesteps(total: int, cycles: int) -> list[int]:
     return [base + (1 if c < extra else 0) for c in range(int(cycles))]
 
 
+def _fingerprint(ep: Episode) -> bytes:
+    """Identifies an episode by content (a resumed run reloads the frontier from disk)."""
+    import hashlib
+
+    h = hashlib.sha1()
+    for name in sorted(ep.fields):
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(ep.fields[name], dtype=np.float64).tobytes())
+    return h.digest()
+
+
 def _fmt(stats: dict[str, float]) -> str:
     return f"{stats['min']:+.2f}/{stats['mean']:+.2f}/{stats['max']:+.2f}"
 
@@ -179,7 +190,14 @@ def run(
         f_scores = score(task, frontier)
         graph = spec_graph(task, f_scores)
         weights = np.asarray(graph["spec_weights"])
-        data = infer_rewards(task, frontier, weights, rng=np.random.default_rng(seed + c), density=False)
+        # The reward is fitted on the frontier plus the demonstrations (those not in it):
+        # after a `replace`, the frontier can be five near-identical rollouts of one
+        # policy, and a model fitted on them alone says nothing about the states they
+        # avoid (FrozenLake 8x8 then walks into a hole two cycles later); the demos keep
+        # the violating example in the data. Ranking is over the whole pool.
+        seen = {_fingerprint(f) for f in frontier}
+        pool = [*frontier, *(d for d in demos if _fingerprint(d) not in seen)]
+        data = infer_rewards(task, pool, weights, rng=np.random.default_rng(seed + c), density=False)
         model_r = make_reward_model(task, seed=seed + c)
         fit = model_r.fit(feat(data.X), data.y)
         holder.model = FeatureModel(model_r, feat, settings.offset)
