@@ -112,8 +112,9 @@ enum Command {
     /// module can be found (`make quickstart` installs it).
     #[command(after_help = "Further flags are passed to `python -m stlc.learn run` unchanged.")]
     Run {
-        /// The task file.
-        task: PathBuf,
+        /// The task file (with --resume: the run directory's own copy).
+        #[arg(required_unless_present = "resume")]
+        task: Option<PathBuf>,
         /// The run directory: checkpoints, logs, the learned reward and policy.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
@@ -126,6 +127,9 @@ enum Command {
         /// Continue an interrupted run from its directory.
         #[arg(long, value_name = "DIR")]
         resume: Option<PathBuf>,
+        /// No progress bar (the default when stderr is not a terminal).
+        #[arg(long)]
+        no_progress: bool,
         /// Further arguments for `python -m stlc.learn run`, passed through unchanged.
         #[arg(
             trailing_var_arg = true,
@@ -220,7 +224,12 @@ fn main() -> ExitCode {
         Command::Show { file, format, set } => {
             show_task(&file, format, &Overrides::new("--set", set))
         }
-        Command::Run { task, .. } => learn("run", &task),
+        Command::Run { task, resume, .. } => match (task, resume) {
+            (Some(task), _) => learn("run", &task),
+            // A resumed run goes on with the task file saved in its directory.
+            (None, Some(dir)) => learn("run", &dir.join("task.task")),
+            (None, None) => EXIT_USAGE, // clap requires one of them
+        },
         Command::Demos { task, .. } => learn("demos", &task),
         Command::Explain { code } => explain(code.as_deref()),
         Command::Lsp { stdio: _ } => stlc_compiler::lsp::run_stdio(),

@@ -71,7 +71,8 @@ def test_frozenlake_optimal_is_a_shortest_path(name: str) -> None:
     assert ep.success
     assert ep.length - 1 == SHORTEST[name]
     raw, _ = demo_robustness(t, ep)
-    assert raw["reach"] > 0 and raw["safe"] > 0 and raw["quick"] == 0.0
+    # quick = 2·shortest − steps: the shortest path meets it with margin `shortest`.
+    assert raw["reach"] > 0 and raw["safe"] > 0 and raw["quick"] == SHORTEST[name]
 
 
 @pytest.mark.parametrize("name", ["frozenlake4x4", "frozenlake8x8"])

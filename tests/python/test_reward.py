@@ -32,7 +32,7 @@ GOAL = np.array([0.0, 0.0, 0.1])
 def reach_task(reward: str) -> stlc.Task:
     """panda_reach with another `reward { ... }` block."""
     src = (ROOT / "tasks/panda_reach.task").read_text()
-    old = "reward { model = mlp[200, 200], range = 1.0 }"
+    old = "reward { model = mlp[200, 200], range = 1.0, form = offset }"
     assert old in src
     return stlc.compile(src.replace(old, f"reward {{ {reward} }}"), "panda_reach_variant")
 
@@ -78,7 +78,8 @@ def test_satisfied_ramp_and_ranks() -> None:
         assert y[-1] == pytest.approx(kappa * e.r_tau)
         # The ramp follows the partial fitness: flat where p̂ is, rising where it rises.
         ph = np.maximum.accumulate(e.fitness)
-        np.testing.assert_allclose(y, kappa * e.r_tau * (ph - ph[0]) / (ph[-1] - ph[0]))
+        ramp = 0.5 * ((ph - ph[0]) / (ph[-1] - ph[0]) + np.arange(len(ph)) / (len(ph) - 1))
+        np.testing.assert_allclose(y, kappa * e.r_tau * ramp)
         # The episode's own rows hold the scaled curve.
         np.testing.assert_allclose(d.y[e.rows][: ep.length], e.target)
         np.testing.assert_allclose(e.target, e.raw_target * d.scale)
@@ -87,11 +88,37 @@ def test_satisfied_ramp_and_ranks() -> None:
     assert ends[0] > ends[1] > ends[2] > 0
 
 
+def test_violators_descend_from_zero_where_they_lose_ground() -> None:
+    lake = stlc.load(ROOT / "tasks/frozenlake4x4.task")
+
+    def walk(goal: list[float], hole: list[float]) -> Episode:
+        n = len(goal)
+        return Episode(
+            fields={"goal_dist": np.array(goal, float), "hole_dist": np.array(hole, float)},
+            actions=np.zeros(n - 1, dtype=np.int64),
+            rewards=np.zeros(n - 1),
+            success=goal[-1] == 0,
+        )
+
+    good = walk([6, 5, 4, 3, 2, 1, 0], [2, 2, 1, 1, 1, 1, 1])
+    bad = walk([6, 5, 4, 4, 3], [2, 2, 1, 1, 0])  # next to a hole, then into it
+    d = infer_rewards(lake, [good, bad], rng=0)
+    e = d.episodes[1]
+    assert not e.satisfied and e.rank == 1
+    y = e.raw_target
+    assert y[0] == 0.0 and np.all(np.diff(y) <= 1e-15) and np.all(y <= 0)
+    assert y[-1] == pytest.approx(-((e.rank + 1) / 2) * abs(e.r_tau))
+    # It falls only where the partial fitness reaches a new minimum.
+    p = e.fitness
+    new_min = np.concatenate([[False], p[1:] < np.minimum.accumulate(p)[:-1] - 1e-12])
+    assert np.all((np.diff(y) < -1e-15) == new_min[1:])
+
+
 def test_violators_negative_and_worse_ranks_more_negative() -> None:
     good = line_episode(approach(0.4, 10))
     near = line_episode(np.full(20, 0.3))  # never within 0.2: both specs violated
     far = line_episode(np.full(20, 0.5))
-    d = infer_rewards(REACH, [far, good, near], rng=0)
+    d = infer_rewards(REACH, [far, good, near], rng=0, violations="spec")
     assert list(d.satisfied) == [False, True, False]
     assert list(d.ranks) == [2, 0, 1]
     m = 3
@@ -148,7 +175,10 @@ def test_edge_cases() -> None:
 
     # All violating, of different lengths: everything ≤ 0, the minimum is −Δ_R.
     d = infer_rewards(
-        REACH, [line_episode(np.full(n, s)) for n, s in ((5, 0.3), (30, 0.4), (12, 0.6))], rng=0
+        REACH,
+        [line_episode(np.full(n, s)) for n, s in ((5, 0.3), (30, 0.4), (12, 0.6))],
+        rng=0,
+        violations="spec",
     )
     assert not d.satisfied.any() and np.all(d.y <= 0) and d.y.min() == pytest.approx(-1.0)
     assert d.ranks.tolist() == [0, 1, 2]

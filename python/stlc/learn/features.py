@@ -14,7 +14,6 @@ keeps the raw inputs (the paper's literal setting).
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
 import numpy as np
@@ -39,7 +38,7 @@ class Featurizer:
             self.slices[name] = (slice(start, start + size), shape)
             start += size
         self.input_dim = start
-        mode = mode or getattr(task.reward, "features", None) or os.environ.get("STLC_FEATURES", "signals")
+        mode = mode or str(getattr(task.reward, "features", "signals"))
         readable = set(task.fields_read) <= set(self.inputs)
         self.mode = "signals" if mode == "signals" and readable else "inputs"
         self.signals = [s.name for s in task.signals]

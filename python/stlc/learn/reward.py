@@ -119,6 +119,7 @@ def infer_rewards(
     *,
     rng: RngLike = None,
     density: bool = True,
+    violations: str = "descent",
 ) -> RewardData:
     """The reward data set of ALSTL-SPEC §4 for `episodes` (the frontier F).
 
@@ -130,8 +131,17 @@ def infer_rewards(
     3. Satisfying episode (every ρ̃_i ≥ 0): p̂ = cummax(p), y_t = κ·r_τ·(p̂_t − p̂_0)/(p̂_L − p̂_0)
        with κ = (m − rank)/m: a ramp from 0 at reset to κ·r_τ at the end, rising only where
        the episode made progress on the specs; t/L when p̂ is flat (and κ·r_τ for a
-       one-sample episode). Violating episode: y_t = −((rank + 1)/m)·|p_t|, negative
-       throughout, more negative for a worse rank.
+       one-sample episode). Violating episode, `violations="descent"` (the default):
+       the mirror image, p̌ = cummin(p), y_t = −((rank + 1)/m)·|r_τ|·(p̌_0 − p̌_t)/(p̌_0 − p̌_L),
+       a ramp from 0 down to −((rank + 1)/m)·|r_τ| that falls where the episode lost
+       ground (t/L when p̌ is flat). `violations="spec"`: ALSTL-SPEC's literal
+       y_t = −((rank + 1)/m)·|p_t|, negative throughout. Why the default differs: p_t is
+       negative at the start of *every* episode (a spec not yet satisfied counts −Δ), so
+       the literal form gives the start state — shared by good and bad demonstrations —
+       a strongly negative target, and the states near it with it; with termination
+       on failure (FrozenLake's holes) an agent then prefers ending the episode in a hole
+       to walking through them. The descent form leaves the start at 0, like the
+       satisfying ramps, and puts the penalty where the violation happens.
     4. Each state x_t (the reward-model inputs, `task.reward.inputs`) also yields
        k = `task.reward.samples` points x' ~ N(x_t, σ²I), σ = `task.reward.sigma`, with
        target y_t·exp(−‖x' − x_t‖²/(2σ²)) (`density=True`) or y_t. σ is in the units of
@@ -198,10 +208,15 @@ def infer_rewards(
         satisfied = bool(np.all(R[i] >= 0.0))
         if satisfied:
             factor = (m - ranks[i]) / m
-            y = _ramp(p) * (factor * float(r_tau[i]))
-        else:
+            y = _progress(p) * (factor * float(r_tau[i]))
+        elif violations == "descent":
+            factor = (ranks[i] + 1) / m
+            y = -_ramp(-p) * (factor * abs(float(r_tau[i])))
+        elif violations == "spec":
             factor = (ranks[i] + 1) / m
             y = -factor * np.abs(p)
+        else:
+            raise ValueError(f"violations must be 'descent' or 'spec', got {violations!r}")
         x = inputs[i]
         xs, ys = [x], [y]
         if k > 0:
@@ -239,6 +254,21 @@ def infer_rewards(
     return RewardData(
         X=X, y=Y, from_state=np.concatenate(blocks_state), weights=w, scale=scale, episodes=targets
     )
+
+
+def _progress(p: np.ndarray) -> np.ndarray:
+    """The ramp of a satisfying episode: the mean of the fitness ramp and the time ramp t/L.
+
+    Normalised prefix robustness saturates: `eventually (goal_dist < 0.5)` is −Δ·tanh(13.5/0.5)
+    ≈ −Δ until the last steps of a 14-step FrozenLake path, so the fitness ramp alone is
+    0 for most of a good demonstration and the reward it teaches is as sparse as the
+    goal itself. A satisfying demonstration is progress at every step, so half of the
+    ramp follows time; where the fitness does grow gradually (Reach's distance) the two
+    halves agree and this is the fitness ramp."""
+    T = len(p)
+    if T == 1:
+        return np.ones(1)
+    return 0.5 * (_ramp(p) + np.arange(T) / (T - 1))
 
 
 def _ramp(p: np.ndarray) -> np.ndarray:

@@ -73,9 +73,7 @@ class EnvSettings:
 
 
 def reward_settings(task: Any) -> EnvSettings:
-    import os
-
-    form = getattr(task.reward, "form", None) or os.environ.get("STLC_REWARD_FORM", "potential")
+    form = str(getattr(task.reward, "form", "state"))
     return EnvSettings(
         form=form,
         shaping_gamma=float(task.learn.gamma) if form == "potential" else None,

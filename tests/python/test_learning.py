@@ -1,0 +1,275 @@
+"""AL-STL end to end on the real environments, through `stlc run` (no mocks).
+
+Seeds are fixed and torch uses one thread (`stlc.learn.alstl.run` sets it). Thresholds
+are far above chance: an untrained Reach policy succeeds 15–35 % of the time, a random
+FrozenLake walk almost never reaches the goal of the 8x8 map.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+TASKS = ROOT / "tasks"
+STLC = Path(sys.executable).with_name("stlc")
+
+
+def stlc_run(
+    *args: str, out: Path, check: bool = True, timeout: float = 1200
+) -> subprocess.CompletedProcess[str]:
+    cmd = [str(STLC), "run", *args, "--out", str(out), "--no-progress"]
+    env = {**os.environ, "STLC_PYTHON": sys.executable}
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout)
+    if check and p.returncode != 0:
+        raise AssertionError(f"stlc run failed ({p.returncode}):\n{p.stdout}\n{p.stderr}")
+    return p
+
+
+def summary(out: Path) -> dict[str, Any]:
+    return dict(json.loads((out / "summary.json").read_text()))
+
+
+def metrics(out: Path) -> list[dict[str, str]]:
+    import csv
+
+    with open(out / "metrics.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def assert_complete_run_dir(out: Path, cycles: int) -> None:
+    for name in (
+        "task.task",
+        "config.json",
+        "demos.npz",
+        "demos.json",
+        "metrics.csv",
+        "summary.json",
+        "report.md",
+    ):
+        assert (out / name).is_file(), name
+    s = summary(out)
+    for key in ("success_rate", "episodes", "spec_satisfaction", "timesteps", "wall_s"):
+        assert key in s, key
+    assert len(metrics(out)) == cycles
+    for c in range(1, cycles + 1):
+        d = out / "cycles" / f"cycle_{c:03d}"
+        for name in (
+            "reward_model.npz",
+            "policy.zip",
+            "vecnormalize.pkl",
+            "frontier.npz",
+            "frontier.json",
+            "candidate.npz",
+            "candidate.json",
+            "graph.json",
+            "cycle.json",
+        ):
+            assert (d / name).is_file(), f"{d.name}/{name}"
+        cand = json.loads((d / "candidate.json").read_text())
+        assert all("pga" in e for e in cand["episodes"])
+    report = (out / "report.md").read_text()
+    for png in ("pga.png", "weights.png", "success.png"):
+        assert (out / "plots" / png).stat().st_size > 1000
+        assert f"plots/{png}" in report
+    assert any((out / "tb").rglob("events.out.tfevents*")), "TensorBoard logs"
+
+
+def weights(row: dict[str, str], names: list[str]) -> np.ndarray:
+    return np.array([float(row[f"weight_{n}"]) for n in names])
+
+
+@pytest.mark.parametrize(("task", "steps"), [("frozenlake4x4", 20000)])
+def test_frozenlake_learns_and_weights_become_uniform(tmp_path: Path, task: str, steps: int) -> None:
+    out = tmp_path / task
+    stlc_run(
+        str(TASKS / f"{task}.task"), "--set", f"learn.timesteps={steps}", "--set", "learn.cycles=5", out=out
+    )
+    assert_complete_run_dir(out, 5)
+    s = summary(out)
+    assert s["episodes"] == 100
+    assert s["success_rate"] == 1.0
+    assert s["spec_satisfaction"] == 1.0
+    names = ["reach", "safe", "quick"]
+    rows = metrics(out)
+    first, last = weights(rows[0], names), weights(rows[-1], names)
+    uniform = np.full(3, 1 / 3)
+    # The paper's FrozenLake figure: the weights move towards uniform as every spec is met.
+    assert np.abs(last - uniform).max() < np.abs(first - uniform).max()
+    # Once every rollout is optimal, every spec is met equally well (the task's scales are
+    # chosen so): PeGLearn on the final frontier gives uniform weights.
+    import stlc
+    from stlc.learn.episode import load_episodes
+    from stlc.learn.frontier import score, spec_graph
+
+    t = stlc.load(TASKS / f"{task}.task")
+    final, _ = load_episodes(out / "cycles" / "cycle_005" / "frontier_next.npz")
+    sc = score(t, final)
+    if np.ptp(sc.normalized, axis=0).max() < 1e-9 and np.ptp(sc.normalized[0]) < 1e-9:
+        np.testing.assert_allclose(spec_graph(t, sc)["spec_weights"], uniform, atol=1e-9)
+
+
+def test_panda_reach_from_five_demos(tmp_path: Path) -> None:
+    out = tmp_path / "reach"
+    stlc_run(str(TASKS / "panda_reach.task"), "--set", "learn.timesteps=10000", out=out)
+    s = summary(out)
+    assert_complete_run_dir(out, 5)
+    assert s["episodes"] == 100
+    assert s["success_rate"] >= 0.95, s["evaluation"]
+
+
+SHORT = [
+    "--set",
+    "learn.timesteps=300",
+    "--set",
+    "learn.cycles=1",
+    "--set",
+    "learn.candidate_size=2",
+    "--set",
+    "learn.eval_episodes=1",
+    "--set",
+    "learn.eval_seeds=[17]",
+    "--set",
+    "learn.replay_size=5000",
+]
+
+
+@pytest.mark.parametrize("task", ["door", "pick_place"])
+def test_one_short_cycle_end_to_end(tmp_path: Path, task: str) -> None:
+    out = tmp_path / task
+    stlc_run(str(TASKS / f"{task}.task"), *SHORT, out=out)
+    assert_complete_run_dir(out, 1)
+    s = summary(out)
+    assert s["episodes"] == 1 and s["timesteps"] >= 300
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["task"]["learn"]["timesteps"] == 300
+    assert "learn.timesteps=300" in cfg["overrides"]
+    assert (out / "checkpoint" / "replay.pkl").is_file()
+
+
+def test_kill_9_then_resume(tmp_path: Path) -> None:
+    out = tmp_path / "lake"
+    cmd = [
+        str(STLC),
+        "run",
+        str(TASKS / "frozenlake4x4.task"),
+        "--set",
+        "learn.timesteps=16000",
+        "--set",
+        "learn.cycles=4",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
+    env = {**os.environ, "STLC_PYTHON": sys.executable}
+    p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    state = out / "state.json"
+    deadline = time.time() + 600
+    while time.time() < deadline and p.poll() is None:
+        if state.is_file() and json.loads(state.read_text())["cycle"] >= 1:
+            break
+        time.sleep(0.05)
+    assert p.poll() is None, "the run finished before it could be killed"
+    time.sleep(0.5)  # somewhere inside the next cycle
+    os.kill(p.pid, signal.SIGKILL)
+    p.wait()
+    done = json.loads(state.read_text())["cycle"]
+    assert 1 <= done < 4
+    first = (out / "cycles" / "cycle_001" / "policy.zip").read_bytes()
+    r = stlc_run("--resume", str(out), out=out, check=False)
+    # `--out` is ignored with --resume; the run continues in place.
+    assert r.returncode == 0, r.stderr
+    assert_complete_run_dir(out, 4)
+    assert [int(m["cycle"]) for m in metrics(out)] == [1, 2, 3, 4]
+    assert (out / "cycles" / "cycle_001" / "policy.zip").read_bytes() == first
+    assert summary(out)["timesteps"] >= 16000
+
+
+def test_bad_inputs_get_clear_messages(tmp_path: Path) -> None:
+    broken = ROOT / "tests/fixtures/diagnostics/18_unknown_obs_field.task"
+    r = stlc_run(str(broken), out=tmp_path / "a", check=False)
+    assert r.returncode == 1 and "error" in r.stderr
+    assert not (tmp_path / "a").exists()
+
+    src = (TASKS / "frozenlake4x4.task").read_text().replace("source = scripted", 'source = file("nope.npz")')
+    missing = tmp_path / "missing.task"
+    missing.write_text(src)
+    r = stlc_run(str(missing), out=tmp_path / "b", check=False)
+    # The checker itself reports a demo file that does not exist (with its span).
+    assert r.returncode == 1 and "nope.npz" in r.stderr
+
+    # Demonstrations of another task: the message names the field that is missing.
+    r = stlc_run(
+        str(TASKS / "frozenlake4x4.task"),
+        "--set",
+        f'demos.path="{TASKS / "demos/panda_reach.npz"}"',
+        out=tmp_path / "c",
+        check=False,
+    )
+    assert r.returncode != 0 and "goal_dist" in r.stderr
+
+    # The environment's package is missing: say which.
+    code = (
+        "import sys; sys.modules['panda_gym'] = None\n"
+        "from stlc.learn.__main__ import main\n"
+        f"sys.exit(main(['run', {str(TASKS / 'panda_reach.task')!r}, '--out', {str(tmp_path / 'd')!r},"
+        " '--no-progress', '--set', 'learn.timesteps=10']))"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "panda_gym" in r.stderr, r.stderr
+
+
+def test_relabel_rewrites_the_replay_buffer(tmp_path: Path) -> None:
+    import stlc
+    import torch
+    from stlc.learn import training
+    from stlc.learn.features import FeatureModel, Featurizer
+
+    torch.set_num_threads(1)
+    for her in (True, False):
+        task = stlc.load(
+            TASKS / "panda_reach.task",
+            overrides=[f"learn.her={'true' if her else 'false'}", "learn.learning_starts=1000"],
+        )
+        settings = training.reward_settings(task)
+        feat = Featurizer(task)
+
+        class Linear:
+            def __init__(self, a: float) -> None:
+                self.a = a
+
+            def predict(self, x: Any) -> Any:
+                return self.a * np.asarray(x)[..., 0]
+
+            def save(self, path: Any) -> None:
+                pass
+
+        holder = training.RewardHolder(FeatureModel(Linear(-1.0), feat, settings.offset))
+        venv = training.build_vec_env(task, 0, holder)
+        agent = training.build_agent(task, venv, 0, None)
+        tape = training.RewardTape(task.learn.replay_size, venv.num_envs)
+        agent.learn(300, callback=[training.tape_callback(tape, settings.beta)])
+        buf = agent.replay_buffer
+        n = buf.pos
+        assert n == 300
+        before = buf.rewards[:n].copy()
+        # What the env paid is what the tape reproduces with the same model.
+        assert training.relabel(agent, tape, holder, settings.shaping_gamma) == n
+        np.testing.assert_allclose(buf.rewards[:n], before, rtol=1e-5, atol=1e-6)
+        holder.model = FeatureModel(Linear(-3.0), feat, settings.offset)
+        assert training.relabel(agent, tape, holder, settings.shaping_gamma) == n
+        assert tape.x is not None
+        d = np.asarray(feat(tape.x[:n, 0]))[:, 0]
+        expect = -3.0 * d - settings.offset + tape.bonus[:n, 0]
+        np.testing.assert_allclose(buf.rewards[:n, 0], expect, rtol=1e-5, atol=1e-5)
+        assert not np.allclose(buf.rewards[:n], before)
+        venv.close()
