@@ -10,7 +10,7 @@ use proptest::prelude::*;
 use stlc_compiler::hir::{ArithOp, Cmp, Formula, TemporalBinOp, TemporalOp, Term, Window};
 use stlc_compiler::ir::{lower_formula, lower_task};
 use stlc_compiler::{compile_formula, types::Ty};
-use stlc_runtime::{evaluate, Trace};
+use stlc_runtime::{evaluate, try_evaluate, Trace};
 
 /// Signals by id: x, y (scalars), v (vec2), b (bool as 0/1).
 #[derive(Debug)]
@@ -282,6 +282,78 @@ proptest! {
             for t in 0..n {
                 prop_assert!(same(got[t], naive[t]), "{src}\noptimize={optimize} t={t}: got {} naive {}\n{p}", got[t], naive[t]);
             }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 3000, .. ProptestConfig::default() })]
+
+    /// A trace whose finiteness checks are left to the kernels (`Trace::deferred`) gives
+    /// the same signals as a checked one, and a NaN or ±∞ anywhere gives exactly the
+    /// error `Trace::new` reports, whichever kernel reads the column.
+    #[test]
+    fn deferred_checks_report_what_trace_new_reports(
+        src in formula(),
+        s in sig(),
+        bad in proptest::option::of((0usize..5, 0usize..12, prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY)])),
+    ) {
+        let f = compile_formula(&src, &signals(), None).unwrap();
+        let p = lower_formula(&f, true);
+        if p.inputs.is_empty() { return Ok(()); }
+        let mut s = s;
+        if let Some((col, k, v)) = bad {
+            let c = [&mut s.x, &mut s.y, &mut s.v0, &mut s.v1, &mut s.b][col].as_mut_slice();
+            let k = k % c.len();
+            c[k] = v;
+        }
+        let checked = Trace::from_lookup(&p, |name| column(&s, name)).map(|t| evaluate(&p, &t));
+        let deferred = Trace::from_lookup_deferred(&p, |name| column(&s, name)).and_then(|t| try_evaluate(&p, &t));
+        match (checked, deferred) {
+            (Ok(a), Ok(b)) => {
+                for (x, y) in a[0].iter().zip(&b[0]) {
+                    prop_assert!(same(*x, *y), "{src}: {a:?} vs {b:?}\n{p}");
+                }
+            }
+            // (Compared as text: a NaN value is not equal to itself.)
+            (Err(a), Err(b)) => prop_assert_eq!(a.to_string(), b.to_string(), "{}\n{}", src, p),
+            (a, b) => prop_assert!(false, "{src}: checked {a:?}, deferred {b:?}\n{p}"),
+        }
+    }
+
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
+
+    /// On long signals (many tiles of the window kernels) the offline signal equals the
+    /// online monitor's, which computes every window with its own kernels.
+    #[test]
+    fn long_signals_offline_equals_monitor(src in formula(), seed in any::<u64>(), n in 2000usize..7000) {
+        let f = compile_formula(&src, &signals(), None).unwrap();
+        let p = lower_formula(&f, true);
+        if p.inputs.is_empty() { return Ok(()); }
+        let mut state = seed;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 33) % 24) as f64 / 4.0 - 3.0
+        };
+        let mut col = |bool01: bool| -> Vec<f64> {
+            (0..n).map(|_| { let v = next(); if bool01 { f64::from(v > 0.0) } else { v } }).collect()
+        };
+        let s = Sig { x: col(false), y: col(false), v0: col(false), v1: col(false), b: col(true) };
+        let trace = Trace::from_lookup_deferred(&p, |name| column(&s, name)).unwrap();
+        let offline = try_evaluate(&p, &trace).unwrap().remove(0);
+        let cols: Vec<&[f64]> = p.inputs.iter().map(|i| column(&s, &i.name).unwrap()).collect();
+        let mut m = stlc_runtime::Monitor::new(p.clone());
+        for start in (0..n).step_by(1000) {
+            let part: Vec<&[f64]> = cols.iter().map(|c| &c[start..(start + 1000).min(n)]).collect();
+            m.push_many(&part).unwrap();
+        }
+        m.finish();
+        let online = m.current(0);
+        for k in 0..n {
+            prop_assert!(same(online[k], offline[k]), "{src}\nk={k}: monitor {} offline {}\n{p}", online[k], offline[k]);
         }
     }
 }

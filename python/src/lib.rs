@@ -14,7 +14,7 @@ use stlc_compiler::{
     bindings, check_source_with, compile_formula, hir, ir, render, show, types::Ty, Diagnostic,
     Overrides, SourceFile,
 };
-use stlc_runtime::{evaluate, normalize, prefix_robustness, Monitor, Program, Trace};
+use stlc_runtime::{normalize, prefix_robustness, try_evaluate, Monitor, Program, Trace};
 
 pyo3::create_exception!(stlc, CompileError, PyValueError, "A task or formula does not compile; `diagnostics` holds the structured diagnostics and `rendered` the text with line:col.");
 
@@ -111,7 +111,10 @@ fn columns<'a>(
 }
 
 /// The trace of `program`'s inputs from the given columns (no copy).
-fn make_trace<'a>(program: &Program, cols: &'a Columns<'_>) -> PyResult<Trace<'a>> {
+/// The trace of the program's inputs. `deferred`: leave the NaN/±∞ checks of real
+/// columns to the evaluator ([`try_evaluate`]), which does them while its kernels read
+/// the values instead of in a pass of their own.
+fn make_trace<'a>(program: &Program, cols: &'a Columns<'_>, deferred: bool) -> PyResult<Trace<'a>> {
     let len = cols.len.unwrap_or(0);
     if len == 0 {
         return Err(PyValueError::new_err(
@@ -127,12 +130,17 @@ fn make_trace<'a>(program: &Program, cols: &'a Columns<'_>) -> PyResult<Trace<'a
             .find(|(n, _)| n == name)
             .map(|(_, c)| c.as_ref())
     };
-    Trace::from_lookup(program, lookup).map_err(value_err)
+    if deferred {
+        Trace::from_lookup_deferred(program, lookup).map_err(value_err)
+    } else {
+        Trace::from_lookup(program, lookup).map_err(value_err)
+    }
 }
 
 fn run(py: Python<'_>, program: &Program, cols: &Columns<'_>) -> PyResult<Vec<Vec<f64>>> {
-    let trace = make_trace(program, cols)?;
-    Ok(py.detach(|| evaluate(program, &trace)))
+    let trace = make_trace(program, cols, true)?;
+    py.detach(|| try_evaluate(program, &trace))
+        .map_err(value_err)
 }
 
 /// `_robustness_signal(formula, names, arrays, is_bool, dt)`: the whole robustness
@@ -318,7 +326,7 @@ impl PyTask {
         let cols = columns(&names, &arrays, &is_bool)?;
         let len = cols.len.unwrap_or(0);
         let program = &self.program;
-        let trace = make_trace(program, &cols)?;
+        let trace = make_trace(program, &cols, false)?;
         let rows = py.detach(|| prefix_robustness(program, &trace));
         let flat: Vec<f64> = rows.concat();
         let arr = PyArray1::from_vec(py, flat);

@@ -4,7 +4,7 @@
 
 use crate::kernels::{self, Agg, MaxAgg, MinAgg};
 use crate::program::{InputKind, NodeId, Op, Program};
-use crate::trace::Trace;
+use crate::trace::{first_non_finite, Trace, TraceError};
 use crate::vector;
 
 /// A node's value during evaluation.
@@ -28,20 +28,38 @@ enum Src<'v> {
 pub struct Evaluator {
     pool: Vec<Vec<f64>>,
     until_scratch: Vec<f64>,
+    window_scratch: Vec<f64>,
+    /// Per input column: its values are known to be finite (checked by the trace, or
+    /// verified by a kernel that read it during this run).
+    verified: Vec<bool>,
+    /// A kernel found a NaN or ±∞ in a column it verified.
+    bad: bool,
 }
 
 /// Evaluates every root of `program` over `trace`: one robustness signal per root.
 ///
 /// Buffers are pooled per thread, so repeated calls (one per trajectory, one per
 /// Python call) do not allocate or fault in fresh pages.
+///
+/// # Panics
+///
+/// If `trace` was built by [`Trace::deferred`] and holds a NaN or ±∞; use
+/// [`try_evaluate`] for those.
 pub fn evaluate(program: &Program, trace: &Trace<'_>) -> Vec<Vec<f64>> {
+    try_evaluate(program, trace).unwrap_or_else(|e| panic!("evaluate: {e}"))
+}
+
+/// [`evaluate`] for any trace: the values of a [`Trace::deferred`] trace are checked
+/// while the kernels read them, and a NaN or ±∞ is reported as the error
+/// [`Trace::new`] would have given.
+pub fn try_evaluate(program: &Program, trace: &Trace<'_>) -> Result<Vec<Vec<f64>>, TraceError> {
     thread_local! {
         static EVALUATOR: std::cell::RefCell<Evaluator> = std::cell::RefCell::new(Evaluator::default());
     }
     let roots: Vec<NodeId> = program.roots.iter().map(|r| r.node).collect();
     EVALUATOR.with(|e| match e.try_borrow_mut() {
-        Ok(mut e) => e.run(program, trace, &roots),
-        Err(_) => Evaluator::default().run(program, trace, &roots),
+        Ok(mut e) => e.try_run(program, trace, &roots),
+        Err(_) => Evaluator::default().try_run(program, trace, &roots),
     })
 }
 
@@ -62,6 +80,18 @@ impl Evaluator {
         }
     }
 
+    /// An empty buffer with room for n values, for kernels that append (no zero-fill).
+    fn take_empty(&mut self, n: usize) -> Vec<f64> {
+        match self.pool.pop() {
+            Some(mut v) => {
+                v.clear();
+                v.reserve(n);
+                v
+            }
+            None => Vec::with_capacity(n),
+        }
+    }
+
     fn give(&mut self, v: Vec<f64>) {
         if v.capacity() > 0 {
             self.pool.push(v);
@@ -69,7 +99,49 @@ impl Evaluator {
     }
 
     /// The signals of `wanted` (node ids), in that order.
+    ///
+    /// # Panics
+    ///
+    /// Like [`evaluate`], on a [`Trace::deferred`] trace that holds a NaN or ±∞.
     pub fn run(
+        &mut self,
+        program: &Program,
+        trace: &Trace<'_>,
+        wanted: &[NodeId],
+    ) -> Vec<Vec<f64>> {
+        self.try_run(program, trace, wanted)
+            .unwrap_or_else(|e| panic!("evaluate: {e}"))
+    }
+
+    /// [`Evaluator::run`], reporting a NaN or ±∞ in a [`Trace::deferred`] trace.
+    pub fn try_run(
+        &mut self,
+        program: &Program,
+        trace: &Trace<'_>,
+        wanted: &[NodeId],
+    ) -> Result<Vec<Vec<f64>>, TraceError> {
+        self.verified.clear();
+        self.verified
+            .extend((0..program.inputs.len() as u32).map(|c| !trace.is_pending(c)));
+        self.bad = false;
+        let out = self.run_unchecked(program, trace, wanted);
+        // Columns no kernel verified are checked now; a failure is reported as Trace::new
+        // reports it (the first bad value of the first bad column).
+        let unverified = (0..program.inputs.len() as u32)
+            .filter(|&c| !self.verified[c as usize])
+            .any(|c| first_non_finite(trace.column(c)).is_some());
+        if self.bad || unverified {
+            if let Err(e) = trace.check(program) {
+                for v in out {
+                    self.give(v);
+                }
+                return Err(e);
+            }
+        }
+        Ok(out)
+    }
+
+    fn run_unchecked(
         &mut self,
         program: &Program,
         trace: &Trace<'_>,
@@ -188,6 +260,12 @@ impl Evaluator {
                         _ => unreachable!("only predicates and windows are fused"),
                     }
                 }
+                // A bounded future window over a buffer or an input: the tiled kernel
+                // (its operand read as `c − 0`).
+                Op::Always(w, c) | Op::Eventually(w, c) if w.hi.is_some() => {
+                    let is_min = matches!(nodes[i], Op::Always(..));
+                    self.fused_window(w, is_min, None, (*c, NodeId::MAX), &vals, trace, n)
+                }
                 op => self.node(op, &vals, trace, program, n),
             };
             vals[i] = v;
@@ -258,10 +336,26 @@ impl Evaluator {
             }
             Op::Neg(a) => self.map1(src(*a), n, |x| -x),
             Op::Abs(a) => self.map1(src(*a), n, f64::abs),
-            Op::Add(a, b) => self.map2(src(*a), src(*b), n, |x, y| x + y),
-            Op::Sub(a, b) => self.map2(src(*a), src(*b), n, |x, y| x - y),
-            Op::Mul(a, b) => self.map2(src(*a), src(*b), n, |x, y| x * y),
-            Op::Div(a, b) => self.map2(src(*a), src(*b), n, |x, y| x / y),
+            Op::Add(a, b) => {
+                self.map2(src(*a), src(*b), self.pending(vals, [*a, *b]), n, |x, y| {
+                    x + y
+                })
+            }
+            Op::Sub(a, b) => {
+                self.map2(src(*a), src(*b), self.pending(vals, [*a, *b]), n, |x, y| {
+                    x - y
+                })
+            }
+            Op::Mul(a, b) => {
+                self.map2(src(*a), src(*b), self.pending(vals, [*a, *b]), n, |x, y| {
+                    x * y
+                })
+            }
+            Op::Div(a, b) => {
+                self.map2(src(*a), src(*b), self.pending(vals, [*a, *b]), n, |x, y| {
+                    x / y
+                })
+            }
             Op::Min(args) => self.fold::<MinAgg>(args, &src, n),
             Op::Max(args) => self.fold::<MaxAgg>(args, &src, n),
             Op::Norm(args) | Op::Dot(args, _) => {
@@ -352,17 +446,64 @@ impl Evaluator {
         trace: &Trace<'_>,
         n: usize,
     ) -> Val {
-        let side = |id: NodeId| -> kernels::Side<'_> {
+        // Each side, and its column when it is an input still to be verified.
+        let verified = &self.verified;
+        let side = |id: NodeId| -> (kernels::Side<'_>, Option<u32>) {
             if id == NodeId::MAX {
-                return kernels::Side::Scalar(0.0);
+                return (kernels::Side::Scalar(0.0), None);
             }
             match &vals[id as usize] {
-                Val::Const(c) => kernels::Side::Scalar(*c),
-                Val::Input(col) => kernels::Side::Slice(trace.column(*col)),
-                Val::Buf(b) => kernels::Side::Slice(b),
+                Val::Const(c) => (kernels::Side::Scalar(*c), None),
+                Val::Input(col) => (
+                    kernels::Side::Slice(trace.column(*col)),
+                    (!verified[*col as usize]).then_some(*col),
+                ),
+                Val::Buf(b) => (kernels::Side::Slice(b), None),
                 Val::Freed => unreachable!("node {id} read after it was freed"),
             }
         };
+        let ((sa, ca), (sb, cb)) = (side(a), side(b));
+        if let Some(hi) = w.hi {
+            let outer = (w.lo, hi);
+            let inner_w = inner.map(|(_, iw)| (iw.lo, iw.hi.expect("inner window is bounded")));
+            if kernels::window_diff_fits(inner_w, outer) {
+                let pred = kernels::Diff {
+                    a: sa,
+                    b: sb,
+                    check: [ca.is_some(), cb.is_some()],
+                };
+                let mut out = self.take_empty(n);
+                let mut scratch = std::mem::take(&mut self.window_scratch);
+                let s = &mut scratch;
+                use kernels::window_diff as wd;
+                // Outer aggregate first, then the inner one.
+                let ok = match (inner.map(|(im, _)| im), is_min) {
+                    (None, true) => wd::<MinAgg, MinAgg>(pred, n, None, outer, &mut out, s),
+                    (None, false) => wd::<MaxAgg, MaxAgg>(pred, n, None, outer, &mut out, s),
+                    (Some(true), true) => {
+                        wd::<MinAgg, MinAgg>(pred, n, inner_w, outer, &mut out, s)
+                    }
+                    (Some(true), false) => {
+                        wd::<MaxAgg, MinAgg>(pred, n, inner_w, outer, &mut out, s)
+                    }
+                    (Some(false), true) => {
+                        wd::<MinAgg, MaxAgg>(pred, n, inner_w, outer, &mut out, s)
+                    }
+                    (Some(false), false) => {
+                        wd::<MaxAgg, MaxAgg>(pred, n, inner_w, outer, &mut out, s)
+                    }
+                };
+                self.window_scratch = scratch;
+                if ok {
+                    for c in [ca, cb].into_iter().flatten() {
+                        self.verified[c as usize] = true;
+                    }
+                } else {
+                    self.bad = true;
+                }
+                return Val::Buf(out);
+            }
+        }
         let mut out = self.take(n);
         // One kernel instance per shape of the predicate, so the inner loops do not
         // branch on it.
@@ -395,7 +536,7 @@ impl Evaluator {
             };
         }
         use kernels::{FnSource, Side};
-        match (side(a), side(b)) {
+        match (sa, sb) {
             (Side::Slice(x), Side::Scalar(c)) => run!(FnSource(|i| x[i] - c, n)),
             (Side::Scalar(c), Side::Slice(x)) => run!(FnSource(|i| c - x[i], n)),
             (Side::Slice(x), Side::Slice(y)) => run!(FnSource(|i| x[i] - y[i], n)),
@@ -417,31 +558,71 @@ impl Evaluator {
         }
     }
 
-    fn map2(&mut self, a: Src<'_>, b: Src<'_>, n: usize, f: impl Fn(f64, f64) -> f64) -> Val {
-        match (a, b) {
-            (Src::Scalar(x), Src::Scalar(y)) => Val::Const(f(x, y)),
+    /// For each operand, its column when it is an input still to be verified.
+    fn pending(&self, vals: &[Val], ids: [NodeId; 2]) -> [Option<u32>; 2] {
+        ids.map(|id| match vals[id as usize] {
+            Val::Input(col) if !self.verified[col as usize] => Some(col),
+            _ => None,
+        })
+    }
+
+    /// A pointwise map of two operands; the inputs in `check` are verified finite in
+    /// the same pass, chunk by chunk while they are in cache.
+    fn map2(
+        &mut self,
+        a: Src<'_>,
+        b: Src<'_>,
+        check: [Option<u32>; 2],
+        n: usize,
+        f: impl Fn(f64, f64) -> f64,
+    ) -> Val {
+        const CHUNK: usize = 2048;
+        let finite = |s: &[f64]| s.iter().fold(true, |ok, v| ok & v.is_finite());
+        let mut ok = true;
+        let out = match (a, b) {
+            (Src::Scalar(x), Src::Scalar(y)) => return Val::Const(f(x, y)),
             (Src::Slice(x), Src::Scalar(y)) => {
-                let mut out = self.take(n);
-                for (o, &v) in out.iter_mut().zip(x) {
-                    *o = f(v, y);
+                let mut out = self.take_empty(n);
+                for c in x.chunks(CHUNK) {
+                    out.extend(c.iter().map(|&v| f(v, y)));
+                    if check[0].is_some() {
+                        ok &= finite(c);
+                    }
                 }
-                Val::Buf(out)
+                out
             }
             (Src::Scalar(x), Src::Slice(y)) => {
-                let mut out = self.take(n);
-                for (o, &v) in out.iter_mut().zip(y) {
-                    *o = f(x, v);
+                let mut out = self.take_empty(n);
+                for c in y.chunks(CHUNK) {
+                    out.extend(c.iter().map(|&v| f(x, v)));
+                    if check[1].is_some() {
+                        ok &= finite(c);
+                    }
                 }
-                Val::Buf(out)
+                out
             }
             (Src::Slice(x), Src::Slice(y)) => {
-                let mut out = self.take(n);
-                for ((o, &u), &v) in out.iter_mut().zip(x).zip(y) {
-                    *o = f(u, v);
+                let mut out = self.take_empty(n);
+                for (cx, cy) in x.chunks(CHUNK).zip(y.chunks(CHUNK)) {
+                    out.extend(cx.iter().zip(cy).map(|(&u, &v)| f(u, v)));
+                    if check[0].is_some() {
+                        ok &= finite(cx);
+                    }
+                    if check[1].is_some() {
+                        ok &= finite(cy);
+                    }
                 }
-                Val::Buf(out)
+                out
             }
+        };
+        if ok {
+            for c in check.into_iter().flatten() {
+                self.verified[c as usize] = true;
+            }
+        } else {
+            self.bad = true;
         }
+        Val::Buf(out)
     }
 
     fn fold<'v, A: Agg>(

@@ -1,7 +1,8 @@
 //! O(N) kernels over contiguous f64 buffers: sliding min/max whatever the window width
 //! (van Herk / Gil-Werman), prefix and suffix scans, and the strict until/since.
 //!
-//! Inputs never contain NaN (the evaluators reject them), so `min`/`max` are plain
+//! Inputs never contain NaN (the evaluators reject them, and what a kernel computes from
+//! a not-yet-checked NaN of a deferred trace is discarded), so `min`/`max` are plain
 //! comparisons; ±∞ are ordinary values.
 
 /// Where a kernel reads its input: a buffer, or a pointwise expression over buffers
@@ -303,6 +304,181 @@ pub fn chained_future<A2: Agg, A1: Agg, S: Source>(
     }
 }
 
+/// The predicate `a − b` of a fused window: each side a buffer (usually an input column,
+/// read in place) or a constant. `check` asks for the finiteness of a buffer side to be
+/// verified while it is read (an input column whose check was deferred, see
+/// [`crate::Trace::deferred`]).
+#[derive(Clone, Copy)]
+pub struct Diff<'a> {
+    pub a: Side<'a>,
+    pub b: Side<'a>,
+    pub check: [bool; 2],
+}
+
+impl Diff<'_> {
+    /// `dst[k] = a[start + k] − b[start + k]`; false when a checked side holds a NaN or
+    /// ±∞ there. Branch-free loops over slices, so they vectorise.
+    fn fill(&self, start: usize, dst: &mut [f64]) -> bool {
+        let end = start + dst.len();
+        let finite = |s: &[f64]| s.iter().fold(true, |ok, v| ok & v.is_finite());
+        let mut ok = true;
+        match (self.a, self.b) {
+            (Side::Slice(x), Side::Slice(y)) => {
+                let (x, y) = (&x[start..end], &y[start..end]);
+                for ((o, &u), &v) in dst.iter_mut().zip(x).zip(y) {
+                    *o = u - v;
+                }
+                if self.check[0] {
+                    ok &= finite(x);
+                }
+                if self.check[1] {
+                    ok &= finite(y);
+                }
+            }
+            (Side::Slice(x), Side::Scalar(c)) => {
+                let x = &x[start..end];
+                for (o, &u) in dst.iter_mut().zip(x) {
+                    *o = u - c;
+                }
+                if self.check[0] {
+                    ok &= finite(x);
+                }
+            }
+            (Side::Scalar(c), Side::Slice(y)) => {
+                let y = &y[start..end];
+                for (o, &v) in dst.iter_mut().zip(y) {
+                    *o = c - v;
+                }
+                if self.check[1] {
+                    ok &= finite(y);
+                }
+            }
+            (Side::Scalar(c), Side::Scalar(d)) => dst.fill(c - d),
+        }
+        ok
+    }
+}
+
+/// Outputs per tile of [`window_diff`]: its four tile buffers stay in L1/L2.
+const DIFF_TILE: usize = 2048;
+
+/// The widest reach (`hi`, or `hi₁ + hi₂` for two chained windows) [`window_diff`] takes;
+/// wider windows go through [`future_window`] / [`chained_future`].
+pub const DIFF_MAX_REACH: u64 = 1024;
+
+/// `dst[i] = agg src[i .. i + w]` for `i < src.len() − w + 1`, which is returned.
+///
+/// Doubling: pass k turns aggregates over spans of 2ᵏ into aggregates over 2ᵏ⁺¹
+/// (`m[i] = op(m[i], m[i + 2ᵏ])`), and a last pass covers w with two overlapping spans
+/// (min and max are idempotent). ⌈log₂ w⌉ passes, each a branch-free loop over slices
+/// that vectorises; inside a cache-resident tile this beats the two latency-bound
+/// passes of van Herk / Gil-Werman for every width up to [`DIFF_MAX_REACH`].
+fn doubling<A: Agg>(
+    src: &[f64],
+    w: usize,
+    t1: &mut [f64],
+    t2: &mut [f64],
+    dst: &mut [f64],
+) -> usize {
+    fn pass<A: Agg>(src: &[f64], k: usize, dst: &mut [f64]) -> usize {
+        let m = src.len() - k;
+        for ((o, &u), &v) in dst[..m].iter_mut().zip(&src[..m]).zip(&src[k..]) {
+            *o = A::op(u, v);
+        }
+        m
+    }
+    let len = src.len();
+    debug_assert!(w >= 1 && w <= len);
+    if w == 1 {
+        dst[..len].copy_from_slice(src);
+        return len;
+    }
+    let mut span = 2;
+    let mut cur_len = pass::<A>(src, 1, t1);
+    let (mut cur, mut other) = (t1, t2);
+    while span * 2 <= w {
+        cur_len = pass::<A>(&cur[..cur_len], span, other);
+        span *= 2;
+        std::mem::swap(&mut cur, &mut other);
+    }
+    if span == w {
+        dst[..cur_len].copy_from_slice(&cur[..cur_len]);
+        return cur_len;
+    }
+    pass::<A>(&cur[..cur_len], w - span, dst)
+}
+
+/// A bounded future window `[lo₁, hi₁]` over the predicate `a − b`, or over an inner
+/// bounded future window `[lo₂, hi₂]` of it (`F[0,50] G[0,20] (x < y)`), appended to
+/// `out`: `out` ends `n` values longer. Clipped at the trace end like
+/// [`future_window`]. Requires [`window_diff_fits`].
+///
+/// Tile by tile: the predicate for a tile and its lookahead goes into a buffer (and the
+/// checked sides' finiteness is verified as they are read), the windows are taken by
+/// [`doubling`], and the tile's outputs are appended, so memory sees one read of each
+/// input and one write of the output, and nothing is zero-filled. Returns false when a
+/// checked side holds a NaN or ±∞ (the values appended are then meaningless).
+pub fn window_diff<A1: Agg, A2: Agg>(
+    pred: Diff<'_>,
+    n: usize,
+    inner: Option<(u64, u64)>,
+    outer: (u64, u64),
+    out: &mut Vec<f64>,
+    scratch: &mut Vec<f64>,
+) -> bool {
+    debug_assert!(window_diff_fits(inner, outer));
+    let (lo1, hi1) = (outer.0 as usize, outer.1 as usize);
+    let (lo2, hi2) = inner.map_or((0, 0), |(l, h)| (l as usize, h as usize));
+    let w1 = hi1 - lo1 + 1;
+    let w2 = hi2 - lo2 + 1;
+    let reach = hi1 + hi2;
+    let cap = DIFF_TILE.min(n) + reach;
+    scratch.clear();
+    scratch.resize(4 * cap, 0.0);
+    let (p, rest) = scratch.split_at_mut(cap);
+    let (q, rest) = rest.split_at_mut(cap);
+    let (t1, t2) = rest.split_at_mut(cap);
+    out.reserve(n);
+    let mut ok = true;
+    let mut s0 = 0;
+    while s0 < n {
+        // Outputs [s0, s0 + take) read the inner window up to s0 + take − 1 + hi₁, which
+        // reads the predicate up to s0 + take − 1 + hi₁ + hi₂.
+        let take = DIFF_TILE.min(n - s0);
+        let len = take + reach;
+        let avail = len.min(n - s0);
+        ok &= pred.fill(s0, &mut p[..avail]);
+        let k = if inner.is_some() {
+            // Past the end the predicate is the inner identity (the inner window clips),
+            // and the inner values are the outer identity (the outer window clips).
+            p[avail..len].fill(A2::ID);
+            let m = doubling::<A2>(&p[lo2..len], w2, t1, t2, q);
+            debug_assert_eq!(m, take + hi1);
+            if avail < m {
+                q[avail..m].fill(A1::ID);
+            }
+            let k = doubling::<A1>(&q[lo1..m], w1, t1, t2, p);
+            out.extend_from_slice(&p[..take]);
+            k
+        } else {
+            p[avail..len].fill(A1::ID);
+            let k = doubling::<A1>(&p[lo1..len], w1, t1, t2, q);
+            out.extend_from_slice(&q[..take]);
+            k
+        };
+        debug_assert_eq!(k, take);
+        s0 += take;
+    }
+    ok
+}
+
+/// Whether [`window_diff`] takes these windows (`lo ≤ hi`, the reach within
+/// [`DIFF_MAX_REACH`]).
+pub fn window_diff_fits(inner: Option<(u64, u64)>, outer: (u64, u64)) -> bool {
+    let (lo2, hi2) = inner.unwrap_or((0, 0));
+    lo2 <= hi2 && outer.0 <= outer.1 && hi2.saturating_add(outer.1) <= DIFF_MAX_REACH
+}
+
 /// Past window `[lo, hi]`, clipped at the start:
 /// `out[t] = agg x[max(0, t−hi) ..= t−lo]`, the identity when that is empty.
 pub fn past_window<A: Agg>(x: &[f64], lo: u64, hi: Option<u64>, out: &mut [f64]) {
@@ -490,6 +666,143 @@ mod tests {
         }
     }
 
+    /// [`window_diff`] by way of the materialised predicate and [`future_window`].
+    fn diff_reference(
+        x: &[f64],
+        y: Option<&[f64]>,
+        c: f64,
+        inner: Option<(u64, u64, bool)>,
+        outer: (u64, u64, bool),
+    ) -> Vec<f64> {
+        let n = x.len();
+        let p: Vec<f64> = match y {
+            Some(y) => x.iter().zip(y).map(|(a, b)| a - b).collect(),
+            None => x.iter().map(|a| a - c).collect(),
+        };
+        let window = |v: &[f64], (lo, hi, min): (u64, u64, bool)| {
+            let mut out = vec![0.0; n];
+            if min {
+                future_window::<MinAgg, _>(v, lo, Some(hi), &mut out);
+            } else {
+                future_window::<MaxAgg, _>(v, lo, Some(hi), &mut out);
+            }
+            out
+        };
+        let q = match inner {
+            Some(i) => window(&p, i),
+            None => p,
+        };
+        window(&q, outer)
+    }
+
+    fn diff_kernel(
+        x: &[f64],
+        y: Option<&[f64]>,
+        c: f64,
+        inner: Option<(u64, u64, bool)>,
+        outer: (u64, u64, bool),
+    ) -> (Vec<f64>, bool) {
+        let pred = Diff {
+            a: Side::Slice(x),
+            b: y.map_or(Side::Scalar(c), Side::Slice),
+            check: [true, y.is_some()],
+        };
+        let iw = inner.map(|(lo, hi, _)| (lo, hi));
+        let ow = (outer.0, outer.1);
+        assert!(window_diff_fits(iw, ow));
+        let n = x.len();
+        // Appends to what is already there, reusing a dirty scratch buffer.
+        let mut out = vec![7.0; 3];
+        let mut scratch = vec![f64::NAN; 5];
+        let ok = match (inner.map(|i| i.2), outer.2) {
+            (None, true) => window_diff::<MinAgg, MinAgg>(pred, n, iw, ow, &mut out, &mut scratch),
+            (None, false) => window_diff::<MaxAgg, MaxAgg>(pred, n, iw, ow, &mut out, &mut scratch),
+            (Some(true), true) => {
+                window_diff::<MinAgg, MinAgg>(pred, n, iw, ow, &mut out, &mut scratch)
+            }
+            (Some(true), false) => {
+                window_diff::<MaxAgg, MinAgg>(pred, n, iw, ow, &mut out, &mut scratch)
+            }
+            (Some(false), true) => {
+                window_diff::<MinAgg, MaxAgg>(pred, n, iw, ow, &mut out, &mut scratch)
+            }
+            (Some(false), false) => {
+                window_diff::<MaxAgg, MaxAgg>(pred, n, iw, ow, &mut out, &mut scratch)
+            }
+        };
+        assert_eq!(&out[..3], &[7.0; 3]);
+        (out.split_off(3), ok)
+    }
+
+    #[test]
+    fn window_diff_on_long_signals_equals_the_two_pass_windows() {
+        // Lengths around the tile size, windows up to the widest reach, ±∞ among the values.
+        let mut x = lcg_signal(5, 20_011);
+        let y = lcg_signal(6, 20_011);
+        for k in (0..x.len()).step_by(1777) {
+            x[k] = if k % 2 == 0 {
+                f64::INFINITY
+            } else {
+                f64::NEG_INFINITY
+            };
+        }
+        let windows = [
+            (None, (0, 0, true)),
+            (None, (0, 100, true)),
+            (None, (7, 7, false)),
+            (None, (0, 1024, false)),
+            (Some((0, 20, true)), (0, 50, false)),
+            (Some((3, 9, false)), (2, 2, true)),
+            (Some((0, 1000, true)), (0, 24, true)),
+            (Some((5, 512, false)), (7, 500, false)),
+            (Some((600, 600, true)), (300, 424, false)),
+        ];
+        for n in [1, 2, 100, 2047, 2048, 2049, 4113, 20_011] {
+            let (xs, ys) = (&x[..n], &y[..n]);
+            for (inner, outer) in windows {
+                let expect = diff_reference(xs, Some(ys), 0.0, inner, outer);
+                let (got, _) = diff_kernel(xs, Some(ys), 0.0, inner, outer);
+                assert_eq!(got, expect, "n={n} {inner:?} {outer:?}");
+                let expect = diff_reference(xs, None, 0.25, inner, outer);
+                let (got, _) = diff_kernel(xs, None, 0.25, inner, outer);
+                assert_eq!(got, expect, "n={n} {inner:?} {outer:?} (constant)");
+            }
+        }
+    }
+
+    #[test]
+    fn window_diff_reports_non_finite_checked_values() {
+        let y = lcg_signal(8, 9_000);
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for k in [0, 1, 2047, 2048, 5000, 8_999] {
+                let mut x = lcg_signal(7, 9_000);
+                x[k] = bad;
+                let (_, ok) = diff_kernel(&x, Some(&y), 0.0, Some((0, 20, true)), (0, 50, false));
+                assert!(!ok, "{bad} at {k}");
+                let (_, ok) = diff_kernel(&y, Some(&x), 0.0, None, (3, 30, true));
+                assert!(!ok, "{bad} at {k} (second side)");
+                // An unchecked side is not looked at.
+                let pred = Diff {
+                    a: Side::Slice(&y),
+                    b: Side::Slice(&x),
+                    check: [true, false],
+                };
+                let mut out = Vec::new();
+                let ok = window_diff::<MinAgg, MinAgg>(
+                    pred,
+                    x.len(),
+                    None,
+                    (0, 5),
+                    &mut out,
+                    &mut Vec::new(),
+                );
+                assert!(ok);
+            }
+        }
+        let x = lcg_signal(7, 9_000);
+        assert!(diff_kernel(&x, Some(&y), 0.0, None, (0, 9, true)).1);
+    }
+
     fn signal() -> impl Strategy<Value = Vec<f64>> {
         proptest::collection::vec(
             prop_oneof![
@@ -517,6 +830,22 @@ mod tests {
             for t in 0..n { prop_assert_eq!(out[t], naive_window(&x, t, lo as i64, hi_i, true, true), "P min t={}", t); }
             past_window::<MaxAgg>(&x, lo, hi, &mut out);
             for t in 0..n { prop_assert_eq!(out[t], naive_window(&x, t, lo as i64, hi_i, true, false)); }
+        }
+
+        #[test]
+        fn window_diff_matches_the_windows(
+            pair in signal().prop_flat_map(|a| { let n = a.len(); (Just(a), proptest::collection::vec((-50i32..50).prop_map(|v| v as f64 / 4.0), n)) }),
+            outer in (0u64..8, 0u64..70, any::<bool>()),
+            inner in proptest::option::of((0u64..8, 0u64..70, any::<bool>())),
+            constant in any::<bool>(),
+        ) {
+            let (x, y) = pair;
+            let outer = (outer.0, outer.0 + outer.1, outer.2);
+            let inner = inner.map(|(lo, len, m)| (lo, lo + len, m));
+            let y = (!constant).then_some(y.as_slice());
+            let expect = diff_reference(&x, y, 0.5, inner, outer);
+            let (got, _) = diff_kernel(&x, y, 0.5, inner, outer);
+            prop_assert_eq!(got, expect);
         }
 
         #[test]

@@ -1,14 +1,23 @@
-//! Input traces: one contiguous f64 column per program input, validated once.
+//! Input traces: one contiguous f64 column per program input, validated once: up front
+//! ([`Trace::new`]) or, for the values, by the evaluator's kernels as they read them
+//! ([`Trace::deferred`]).
 
 use std::fmt;
 
 use crate::program::{InputKind, Program};
 
 /// A validated trace, borrowing its columns (no copy).
+///
+/// [`Trace::new`] checks everything up front. [`Trace::deferred`] checks the shape and
+/// leaves the finiteness of the real columns to the evaluator
+/// ([`crate::eval::try_evaluate`]), which verifies each value as its kernels read it, so
+/// the check costs no pass of its own.
 #[derive(Debug, Clone)]
 pub struct Trace<'a> {
     columns: Vec<&'a [f64]>,
     len: usize,
+    /// Columns whose finiteness has not been checked yet.
+    pending: Vec<bool>,
 }
 
 /// Why a trace cannot be evaluated. Every variant names the signal.
@@ -88,6 +97,7 @@ pub fn first_non_finite(col: &[f64]) -> Option<usize> {
 impl<'a> Trace<'a> {
     /// Columns in the order of `program.inputs`.
     pub fn new(program: &Program, columns: Vec<&'a [f64]>) -> Result<Trace<'a>, TraceError> {
+        let pending = vec![false; columns.len()];
         if columns.len() != program.inputs.len() {
             return Err(TraceError::Columns {
                 expected: program.inputs.len(),
@@ -119,14 +129,80 @@ impl<'a> Trace<'a> {
         if len == 0 && !program.inputs.is_empty() {
             return Err(TraceError::Empty);
         }
-        Ok(Trace { columns, len })
+        Ok(Trace {
+            columns,
+            len,
+            pending,
+        })
+    }
+
+    /// Like [`Trace::new`], but the real columns' values are checked for NaN and ±∞ by
+    /// the evaluator while it reads them ([`crate::eval::try_evaluate`]), which then
+    /// reports exactly the error [`Trace::new`] would have. Column count, lengths, empty
+    /// traces and boolean columns are checked here.
+    pub fn deferred(program: &Program, columns: Vec<&'a [f64]>) -> Result<Trace<'a>, TraceError> {
+        let len = columns.first().map_or(0, |c| c.len());
+        let shape_ok = columns.len() == program.inputs.len()
+            && columns.iter().all(|c| c.len() == len)
+            && (len > 0 || program.inputs.is_empty());
+        let bools_ok = program
+            .inputs
+            .iter()
+            .zip(&columns)
+            .all(|(i, c)| i.kind == InputKind::Real || c.iter().all(|v| !v.is_nan()));
+        if !(shape_ok && bools_ok) {
+            // The error, in the order Trace::new finds it.
+            return Trace::new(program, columns);
+        }
+        let pending = program
+            .inputs
+            .iter()
+            .map(|i| i.kind == InputKind::Real)
+            .collect();
+        Ok(Trace {
+            columns,
+            len,
+            pending,
+        })
+    }
+
+    /// [`Trace::from_lookup`] with [`Trace::deferred`]'s checks.
+    pub fn from_lookup_deferred(
+        program: &Program,
+        lookup: impl FnMut(&str) -> Option<&'a [f64]>,
+    ) -> Result<Trace<'a>, TraceError> {
+        let cols = Self::lookup(program, lookup)?;
+        Trace::deferred(program, cols)
+    }
+
+    /// Whether column `i`'s finiteness is still to be checked.
+    pub fn is_pending(&self, i: u32) -> bool {
+        self.pending[i as usize]
+    }
+
+    /// Whether any column's finiteness is still to be checked.
+    pub fn has_pending(&self) -> bool {
+        self.pending.iter().any(|&p| p)
+    }
+
+    /// The error [`Trace::new`] reports for these columns, if any.
+    pub fn check(&self, program: &Program) -> Result<(), TraceError> {
+        Trace::new(program, self.columns.clone()).map(|_| ())
     }
 
     /// Looks each input up by name (`x`, `v[0]`).
     pub fn from_lookup(
         program: &Program,
-        mut lookup: impl FnMut(&str) -> Option<&'a [f64]>,
+        lookup: impl FnMut(&str) -> Option<&'a [f64]>,
     ) -> Result<Trace<'a>, TraceError> {
+        let cols = Self::lookup(program, lookup)?;
+        Trace::new(program, cols)
+    }
+
+    fn lookup(
+        program: &Program,
+        mut lookup: impl FnMut(&str) -> Option<&'a [f64]>,
+    ) -> Result<Vec<&'a [f64]>, TraceError> {
         let mut cols = Vec::with_capacity(program.inputs.len());
         for input in &program.inputs {
             match lookup(&input.name) {
@@ -138,7 +214,7 @@ impl<'a> Trace<'a> {
                 }
             }
         }
-        Trace::new(program, cols)
+        Ok(cols)
     }
 
     /// A trace of `len` samples for a program without inputs.
@@ -146,6 +222,7 @@ impl<'a> Trace<'a> {
         Trace {
             columns: vec![],
             len,
+            pending: vec![],
         }
     }
 
