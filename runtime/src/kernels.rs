@@ -433,8 +433,10 @@ pub fn window_diff<A1: Agg, A2: Agg>(
     let w2 = hi2 - lo2 + 1;
     let reach = hi1 + hi2;
     let cap = DIFF_TILE.min(n) + reach;
-    scratch.clear();
-    scratch.resize(4 * cap, 0.0);
+    // Every scratch value is written before it is read: grow it, never clear it.
+    if scratch.len() < 4 * cap {
+        scratch.resize(4 * cap, 0.0);
+    }
     let (p, rest) = scratch.split_at_mut(cap);
     let (q, rest) = rest.split_at_mut(cap);
     let (t1, t2) = rest.split_at_mut(cap);
