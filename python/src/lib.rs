@@ -14,7 +14,9 @@ use stlc_compiler::{
     bindings, check_source_with, compile_formula, hir, ir, render, show, types::Ty, Diagnostic,
     Overrides, SourceFile,
 };
-use stlc_runtime::{normalize, prefix_robustness, try_evaluate, Monitor, Program, Trace};
+use stlc_runtime::{
+    normalize, prefix_robustness, try_evaluate, try_evaluate_with, Monitor, Program, Trace,
+};
 
 pyo3::create_exception!(stlc, CompileError, PyValueError, "A task or formula does not compile; `diagnostics` holds the structured diagnostics and `rendered` the text with line:col.");
 
@@ -287,11 +289,13 @@ impl PyTask {
         is_bool: Vec<bool>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let cols = columns(&names, &arrays, &is_bool)?;
-        let signals = run(py, &self.program, &cols)?;
-        Ok(PyArray1::from_vec(
-            py,
-            signals.iter().map(|s| s[0]).collect(),
-        ))
+        let program = &self.program;
+        let trace = make_trace(program, &cols, true)?;
+        // Only ρ at t = 0: the signals' buffers stay in the evaluator's pool.
+        let rho = py
+            .detach(|| try_evaluate_with(program, &trace, |s| s.iter().map(|s| s[0]).collect()))
+            .map_err(value_err)?;
+        Ok(PyArray1::from_vec(py, rho))
     }
 
     /// The whole robustness signal of one spec.

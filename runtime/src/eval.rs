@@ -53,17 +53,46 @@ pub fn evaluate(program: &Program, trace: &Trace<'_>) -> Vec<Vec<f64>> {
 /// while the kernels read them, and a NaN or ±∞ is reported as the error
 /// [`Trace::new`] would have given.
 pub fn try_evaluate(program: &Program, trace: &Trace<'_>) -> Result<Vec<Vec<f64>>, TraceError> {
-    thread_local! {
-        static EVALUATOR: std::cell::RefCell<Evaluator> = std::cell::RefCell::new(Evaluator::default());
-    }
     let roots: Vec<NodeId> = program.roots.iter().map(|r| r.node).collect();
+    with_evaluator(|e| e.try_run(program, trace, &roots))
+}
+
+/// [`try_evaluate`], handing the signals to `f` and keeping their buffers for the next
+/// call on this thread (for callers that only read the signals, such as ρ at t = 0).
+pub fn try_evaluate_with<R>(
+    program: &Program,
+    trace: &Trace<'_>,
+    f: impl FnOnce(&[Vec<f64>]) -> R,
+) -> Result<R, TraceError> {
+    let roots: Vec<NodeId> = program.roots.iter().map(|r| r.node).collect();
+    with_evaluator(|e| {
+        let signals = e.try_run(program, trace, &roots)?;
+        let r = f(&signals);
+        e.recycle(signals);
+        Ok(r)
+    })
+}
+
+thread_local! {
+    static EVALUATOR: std::cell::RefCell<Evaluator> = std::cell::RefCell::new(Evaluator::default());
+}
+
+/// This thread's evaluator (a fresh one when it is in use further up the stack).
+fn with_evaluator<R>(f: impl FnOnce(&mut Evaluator) -> R) -> R {
     EVALUATOR.with(|e| match e.try_borrow_mut() {
-        Ok(mut e) => e.try_run(program, trace, &roots),
-        Err(_) => Evaluator::default().try_run(program, trace, &roots),
+        Ok(mut e) => f(&mut e),
+        Err(_) => f(&mut Evaluator::default()),
     })
 }
 
 impl Evaluator {
+    /// Gives signals returned by [`Evaluator::run`] back to the pool.
+    pub fn recycle(&mut self, signals: Vec<Vec<f64>>) {
+        for v in signals {
+            self.give(v);
+        }
+    }
+
     /// A buffer of length n. Its contents are unspecified: every kernel writes all of
     /// it. Reused buffers keep their pages, which matters more than anything else at
     /// large N.

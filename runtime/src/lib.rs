@@ -21,7 +21,7 @@ pub mod program;
 pub mod trace;
 pub mod vector;
 
-pub use eval::{evaluate, try_evaluate, Evaluator};
+pub use eval::{evaluate, try_evaluate, try_evaluate_with, Evaluator};
 pub use incremental::{prefix_robustness, Incremental, Monitor};
 pub use normalize::{normalize, Normalization};
 pub use peglearn::{
