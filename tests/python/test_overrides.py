@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pickle
+import re
 from pathlib import Path
 from typing import Any
 
@@ -117,7 +118,7 @@ def test_demos_path() -> None:
 
 def test_demos_path_with_a_recorded_file(tmp_path: Path) -> None:
     (tmp_path / "rec.npz").write_bytes(b"")
-    src = REACH.read_text().replace("source = expert", 'source = file("rec.npz")')
+    src = re.sub(r"source = \w+", 'source = file("rec.npz")', REACH.read_text(), count=1)
     t = stlc.compile(src, base_dir=tmp_path)
     assert Path(t.demos.path) == (tmp_path / "rec.npz").resolve()
     with pytest.raises(stlc.CompileError) as err:
