@@ -2,7 +2,7 @@
 the same signals, pinned to one core. Prints throughput (samples/s) and ratios, checks
 that the three tools agree at t = 0, and writes docs/performance.json + a plot.
 
-    make bench-robustness        # about 3-6 minutes on a 2-core laptop VM
+    make bench-robustness        # about 10 seconds on a 2-core laptop VM
     .venv/bin/python benches/robustness.py --quick   # smaller sizes, about 1 minute
 """
 
