@@ -1,6 +1,6 @@
 # The two commands of the README:
 #   make quickstart   bootstrap .venv, build stlc and the Python module, check and explain
-#                     the paper's tasks, evaluate a trace
+#                     the paper's tasks, evaluate a trace, learn FrozenLake 4x4 with AL-STL
 #   make test         everything CI runs: format, lints, type checks, Rust and Python tests
 #
 # CARGO_TARGET_DIR may point outside the clone (CI caches it there).
@@ -49,6 +49,13 @@ quickstart: build develop
 	@echo
 	@echo "== a mistake, as stlc check reports it"
 	-$(VENV)/bin/stlc check tests/fixtures/diagnostics/18_unknown_obs_field.task
+	@echo
+	@echo "== stlc run: AL-STL on the quick-start task (FrozenLake 4x4, 5 demos, about a minute)"
+	rm -rf runs/quickstart
+	$(VENV)/bin/stlc run tasks/frozenlake4x4.task --out runs/quickstart
+	@echo
+	@echo "== the report: runs/quickstart/report.md (plots in runs/quickstart/plots/)"
+	$(PY) -c 'import json; s = json.load(open("runs/quickstart/summary.json")); print({k: s[k] for k in ("success_rate", "spec_satisfaction", "episodes", "timesteps", "wall_s")})'
 
 test: build develop
 	cargo fmt --all -- --check
@@ -65,7 +72,7 @@ test: build develop
 bench:
 	cargo bench -p stlc-compiler --bench check
 
-# stlc vs sentil vs RTAMT, one core; 3-6 minutes. Writes docs/performance.{json,png}.
+# stlc vs sentil vs RTAMT, one core; about 10 s. Writes docs/performance.{json,png}.
 bench-robustness: develop
 	$(PY) benches/robustness.py
 

@@ -125,6 +125,11 @@ def run(
     from .reward import infer_rewards, load_reward_model, make_reward_model
 
     torch.set_num_threads(1)
+    # The reward model predicts one state per env step: BLAS threads only add wake-up
+    # latency to such small products (measured 4–5× slower under load).
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
     rd = RunDir(out)
     lc = task.learn
     seed = int(lc.seed if seed is None else seed)

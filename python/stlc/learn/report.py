@@ -22,7 +22,11 @@ def plot_cycles(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]]) -> 
     cycles = [int(m["cycle"]) for m in metrics]
     out: list[str] = []
 
+    from matplotlib.ticker import MaxNLocator
+
     def save(fig: Any, name: str) -> None:
+        for ax in fig.axes:
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         fig.tight_layout()
         fig.savefig(rd.plots / name, dpi=110)
         plt.close(fig)
