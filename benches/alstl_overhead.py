@@ -5,7 +5,8 @@ robustness and PGA bonus) against the bare environment, on the same random actio
     .venv/bin/python benches/alstl_overhead.py [--steps N] [--tasks door panda_reach ...]
 
 Prints µs per step for both and the overhead in % of the bare step (target: under 5 %).
-No thresholds: timings on a shared machine are noisy, so each is the best of 3 runs.
+No thresholds: timings on a shared machine are noisy, so each is the best of `--repeats`
+alternating runs.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ def fitted_model(task: Any) -> FeatureModel:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--tasks", nargs="*", default=["door", "panda_reach", "pick_place"])
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -66,8 +68,11 @@ def main() -> None:
         holder = training.RewardHolder(fitted_model(task))
         bare = make(task, seed=0)
         full = training.make_train_env(task, 0, holder, training.reward_settings(task))
-        tb = min(time_steps(bare, args.steps, s) for s in range(3))
-        tf = min(time_steps(full, args.steps, s) for s in range(3))
+        # Alternate bare and full runs so drifts in machine load hit both alike.
+        tb, tf = float("inf"), float("inf")
+        for s in range(args.repeats):
+            tb = min(tb, time_steps(bare, args.steps, s))
+            tf = min(tf, time_steps(full, args.steps, s))
         print(f"{name:<12} {tb * 1e6:>13.1f} {tf * 1e6:>21.1f} {100 * (tf - tb) / tb:>8.2f}%")
         bare.close()
         full.close()
