@@ -472,17 +472,20 @@ class MLPReward(RewardModel):
         W0 = self.weights[0] / self.std[:, None]
         b0 = self.biases[0] - (self.mean / self.std) @ self.weights[0]
         pairs = [(W0, b0)] + list(zip(self.weights[1:], self.biases[1:]))
+        # float32, as torch trained it: half the bytes to bring back into cache on every
+        # environment step (the simulator's step evicts them; [200, 200] is 320 KB in float64).
+        pairs = [(np.ascontiguousarray(W, dtype=np.float32), np.asarray(b, dtype=np.float32)) for W, b in pairs]
         last_w, last_b = pairs[-1]
         self._fast = pairs[:-1] + [(np.ascontiguousarray(last_w[:, 0]), last_b)]
 
     def predict(self, X: np.ndarray) -> np.ndarray:
-        h = self._check_input(X)
+        h = self._check_input(X).astype(np.float32)
         for W, b in self._fast[:-1]:
             h = h @ W
             h += b
             np.maximum(h, 0.0, out=h)
         w, b = self._fast[-1]
-        return np.asarray(np.clip(h @ w + b[0], -self.range, self.range))
+        return np.asarray(np.clip(h @ w + b[0], -self.range, self.range), dtype=np.float64)
 
     def torch_network(self) -> Any:
         """The trained network as a float32 `torch.nn.Sequential` on standardised inputs
