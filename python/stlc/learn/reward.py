@@ -474,7 +474,9 @@ class MLPReward(RewardModel):
         pairs = [(W0, b0)] + list(zip(self.weights[1:], self.biases[1:]))
         # float32, as torch trained it: half the bytes to bring back into cache on every
         # environment step (the simulator's step evicts them; [200, 200] is 320 KB in float64).
-        pairs = [(np.ascontiguousarray(W, dtype=np.float32), np.asarray(b, dtype=np.float32)) for W, b in pairs]
+        pairs = [
+            (np.ascontiguousarray(W, dtype=np.float32), np.asarray(b, dtype=np.float32)) for W, b in pairs
+        ]
         last_w, last_b = pairs[-1]
         self._fast = pairs[:-1] + [(np.ascontiguousarray(last_w[:, 0]), last_b)]
 
