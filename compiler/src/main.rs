@@ -343,17 +343,24 @@ fn plural(n: usize) -> &'static str {
     }
 }
 
-fn show_task(path: &Path, format: Format, overrides: &Overrides) -> u8 {
-    let (file, out) = match check_path_with(path, overrides) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return EXIT_USAGE;
-        }
-    };
+/// Check a task file with overrides and print its diagnostics on stderr (what `show`,
+/// `run` and `demos` do before anything else). Err: the exit code for an unreadable file.
+fn check_and_report(path: &Path, overrides: &Overrides) -> Result<(SourceFile, CheckOutput), u8> {
+    let (file, out) = check_path_with(path, overrides).map_err(|e| {
+        eprintln!("error: {e}");
+        EXIT_USAGE
+    })?;
     let mut stderr = StandardStream::stderr(color_choice(Color::Auto));
     let sources = render::Sources::new(&file, out.overrides.as_ref());
     render::render_to(&mut stderr, sources, &out.diagnostics);
+    Ok((file, out))
+}
+
+fn show_task(path: &Path, format: Format, overrides: &Overrides) -> u8 {
+    let (file, out) = match check_and_report(path, overrides) {
+        Ok(r) => r,
+        Err(code) => return code,
+    };
     let Some(task) = out.task else {
         eprintln!("{}: does not check; fix the errors above", file.name);
         return EXIT_ERRORS;
@@ -374,16 +381,10 @@ fn show_task(path: &Path, format: Format, overrides: &Overrides) -> u8 {
 fn learn(command: &str, task: &Path) -> u8 {
     let args = launch::original_args(command);
     let overrides = Overrides::new("--set", launch::set_values(&args));
-    let (file, out) = match check_path_with(task, &overrides) {
+    let (file, out) = match check_and_report(task, &overrides) {
         Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return EXIT_USAGE;
-        }
+        Err(code) => return code,
     };
-    let mut stderr = StandardStream::stderr(color_choice(Color::Auto));
-    let sources = render::Sources::new(&file, out.overrides.as_ref());
-    render::render_to(&mut stderr, sources, &out.diagnostics);
     let (e, w) = tally(&out);
     if e > 0 || out.task.is_none() {
         eprintln!("{}", error_summary(&file, e, w));

@@ -14,8 +14,6 @@ the evaluation (evaluate.py) and the report (report.py).
 
 from __future__ import annotations
 
-import json
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -152,7 +150,6 @@ def run(
     settings = training.reward_settings(task)
     feat = Featurizer(task)
     off_policy = training.is_off_policy(lc.algo)
-    agent_cls = None
     start = 1
     metrics: list[dict[str, Any]] = []
     frontier: list[Episode]
@@ -166,14 +163,13 @@ def run(
         from stable_baselines3.common.vec_env import VecNormalize
 
         venv = VecNormalize.load(str(cdir / "vecnormalize.pkl"), venv.venv)
-        agent = training.build_agent(task, venv, seed, str(rd.tensorboard))
-        agent_cls = type(agent)
-        agent = agent_cls.load(str(cdir / "policy.zip"), env=venv, device="cpu")
+        agent = training.agent_class(task).load(str(cdir / "policy.zip"), env=venv, device="cpu")
         holder.model = FeatureModel(load_reward_model(cdir / "reward_model.npz"), feat, settings.offset)
-        tape = training.RewardTape(lc.replay_size, venv.num_envs)
         if off_policy:
             agent.load_replay_buffer(str(rd.checkpoint / "replay.pkl"))
             tape = training.RewardTape.load(rd.checkpoint / "tape.npz")
+        else:
+            tape = training.RewardTape(1, venv.num_envs)
         metrics = list(state.get("metrics", []))
         wall_before = float(state.get("wall_s", 0.0))
         start = c + 1
@@ -185,7 +181,6 @@ def run(
         agent = training.build_agent(task, venv, seed, str(rd.tensorboard))
         tape = training.RewardTape(lc.replay_size if off_policy else 1, venv.num_envs)
 
-    eval_env = None
     from ..envs import make as make_env
 
     eval_env = make_env(task, seed=seed + 7919)
@@ -318,10 +313,6 @@ def run(
     return result
 
 
-def _eprint(msg: str) -> None:
-    print(msg, file=sys.stderr)
-
-
 def config_doc(task: Any, overrides: Sequence[str]) -> dict[str, Any]:
     import platform
 
@@ -335,7 +326,3 @@ def config_doc(task: Any, overrides: Sequence[str]) -> dict[str, Any]:
         "machine": platform.machine(),
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
-
-
-def dumps(doc: Any) -> str:
-    return json.dumps(doc, indent=2)

@@ -189,6 +189,18 @@ def build_vec_env(task: Any, seed: int, holder: RewardHolder) -> Any:
     )
 
 
+def agent_class(task: Any) -> Any:
+    """The SB3 / sb3-contrib class of the task's `learn.algo`."""
+    algo = task.learn.algo
+    if algo == "tqc":
+        from sb3_contrib import TQC
+
+        return TQC
+    import stable_baselines3 as sb3
+
+    return {"sac": sb3.SAC, "a2c": sb3.A2C, "ppo": sb3.PPO}[algo]
+
+
 def build_agent(task: Any, venv: Any, seed: int, tensorboard: str | None) -> Any:
     """The SB3 / sb3-contrib model the task's `learn` block names."""
     import torch
@@ -220,13 +232,7 @@ def build_agent(task: Any, venv: Any, seed: int, tensorboard: str | None) -> Any
             shaped = reward_settings(task).shaping_gamma is not None
             kwargs["replay_buffer_class"] = ShapedHerReplayBuffer if shaped else HerReplayBuffer
             kwargs["replay_buffer_kwargs"] = {"n_sampled_goal": 4, "goal_selection_strategy": "future"}
-        if algo == "tqc":
-            from sb3_contrib import TQC
-
-            return TQC(policy, venv, **kwargs)
-        from stable_baselines3 import SAC
-
-        return SAC(policy, venv, **kwargs)
+        return agent_class(task)(policy, venv, **kwargs)
     if lc.her:
         raise ValueError(f"learn.her = true needs an off-policy algorithm (sac, tqc), not {algo}")
     kwargs = {
@@ -235,14 +241,9 @@ def build_agent(task: Any, venv: Any, seed: int, tensorboard: str | None) -> Any
         "ent_coef": lc.ent_coef,
         "policy_kwargs": {"net_arch": net, "activation_fn": torch.nn.Tanh},
     }
-    if algo == "a2c":
-        from stable_baselines3 import A2C
-
-        return A2C(policy, venv, **kwargs)
-    from stable_baselines3 import PPO
-
-    batch = min(lc.batch, lc.n_steps * venv.num_envs)
-    return PPO(policy, venv, batch_size=batch, **kwargs)
+    if algo == "ppo":
+        kwargs["batch_size"] = min(lc.batch, lc.n_steps * venv.num_envs)
+    return agent_class(task)(policy, venv, **kwargs)
 
 
 class RewardTape:
