@@ -1,6 +1,6 @@
 # The two commands of the README:
 #   make quickstart   bootstrap .venv, build stlc and the Python module, check and explain
-#                     the paper's tasks, evaluate a trace, learn FrozenLake 4x4 with AL-STL
+#                     the paper's tasks, evaluate a trace, learn PandaReach with AL-STL
 #   make test         everything CI runs: format, lints, type checks, Rust and Python tests
 #
 # CARGO_TARGET_DIR may point outside the clone (CI caches it there).
@@ -50,9 +50,9 @@ quickstart: build develop
 	@echo "== a mistake, as stlc check reports it"
 	-$(VENV)/bin/stlc check tests/fixtures/diagnostics/18_unknown_obs_field.task
 	@echo
-	@echo "== stlc run: AL-STL on the quick-start task (FrozenLake 4x4, 5 demos, about a minute)"
+	@echo "== stlc run: AL-STL on the quick-start task (PandaReach-v3, 5 demos, 10k steps, 2-4 minutes)"
 	rm -rf runs/quickstart
-	$(VENV)/bin/stlc run tasks/frozenlake4x4.task --out runs/quickstart
+	$(VENV)/bin/stlc run tasks/panda_reach.task --set learn.timesteps=10000 --out runs/quickstart
 	@echo
 	@echo "== the report: runs/quickstart/report.md (plots in runs/quickstart/plots/)"
 	$(PY) -c 'import json; s = json.load(open("runs/quickstart/summary.json")); print({k: s[k] for k in ("success_rate", "spec_satisfaction", "episodes", "timesteps", "wall_s")})'

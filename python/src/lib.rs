@@ -3,6 +3,8 @@
 
 use std::borrow::Cow;
 
+mod reward_kernel;
+
 use numpy::{PyArray1, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -579,6 +581,7 @@ fn _stlc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_compile, m)?)?;
     m.add_class::<PyTask>()?;
     m.add_class::<PyMonitor>()?;
+    m.add_class::<reward_kernel::PyRewardKernel>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

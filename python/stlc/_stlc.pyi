@@ -42,6 +42,39 @@ class _Monitor:
     def delays(self) -> list[int | None]: ...
     def __len__(self) -> int: ...
 
+class _RewardKernel:
+    """The per-step reward path in Rust: reward inputs -> (signals) -> model -> R."""
+
+    @staticmethod
+    def mlp(
+        task: _Task | None,
+        inputs: list[tuple[str, int]],
+        layers: list[tuple[np.ndarray, np.ndarray]],
+        out_w: np.ndarray,
+        out_b: float,
+        range: float,
+    ) -> _RewardKernel: ...
+    @staticmethod
+    def gp(
+        task: _Task | None,
+        inputs: list[tuple[str, int]],
+        z: np.ndarray,
+        alpha: np.ndarray,
+        mean: np.ndarray,
+        std: np.ndarray,
+        lengthscale: np.ndarray,
+        outputscale: float,
+        y_scale: float,
+        constant: float,
+        range: float,
+    ) -> _RewardKernel: ...
+    @property
+    def input_dim(self) -> int: ...
+    @property
+    def feature_dim(self) -> int: ...
+    def __call__(self, x: np.ndarray) -> float: ...
+    def predict(self, x: np.ndarray) -> np.ndarray: ...
+
 def _load(path: object, overrides: list[str] | None = None) -> _Task: ...
 def _compile(
     source: str, name: str, base_dir: object = None, overrides: list[str] | None = None

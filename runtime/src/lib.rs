@@ -18,6 +18,7 @@ pub mod kernels;
 pub mod normalize;
 pub mod peglearn;
 pub mod program;
+pub mod reward;
 pub mod trace;
 pub mod vector;
 

@@ -62,14 +62,39 @@ class Featurizer:
 
 
 class FeatureModel:
-    """A reward model behind a featurizer: `predict(raw inputs)`."""
+    """A reward model behind a featurizer: `predict(raw inputs)`.
+
+    Training calls it once per environment step, with one input vector. That path goes
+    through the model's Rust kernel (`model.kernel`: the signals and the forward pass in
+    one call, a few µs), because in numpy the featurizer and the model cost 80–90 µs per
+    step, about 8 % of a panda-gym step. Batches (HER's relabelled goals, relabelling the
+    replay buffer) stay on the numpy path, where the matrix products are vectorised."""
+
+    # Up to this many rows go through the kernel, row by row; more, through numpy.
+    KERNEL_ROWS = 8
 
     def __init__(self, model: Any, featurizer: Featurizer, offset: float = 0.0) -> None:
         self.model = model
         self.featurizer = featurizer
         self.offset = float(offset)
+        self.kernel = self._kernel()
+
+    def _kernel(self) -> Any:
+        make = getattr(self.model, "kernel", None)
+        if make is None:
+            return None
+        f = self.featurizer
+        task = f.task._t if f.mode == "signals" else None
+        widths = [(n, s.stop - s.start) for n, (s, _) in f.slices.items()]
+        return make(task, widths)
 
     def predict(self, x: Any) -> Any:
+        if self.kernel is not None:
+            X = np.asarray(x, dtype=np.float64)
+            if X.ndim == 1:
+                return self.kernel(X) - self.offset
+            if X.ndim == 2 and len(X) <= self.KERNEL_ROWS:
+                return self.kernel.predict(np.ascontiguousarray(X)) - self.offset
         return self.model.predict(self.featurizer(x)) - self.offset
 
     def save(self, path: Any) -> None:

@@ -489,6 +489,19 @@ class MLPReward(RewardModel):
         w, b = self._fast[-1]
         return np.asarray(np.clip(h @ w + b[0], -self.range, self.range), dtype=np.float64)
 
+    def kernel(self, task: Any, inputs: Sequence[tuple[str, int]]) -> Any:
+        """This forward pass in Rust (`stlc._stlc._RewardKernel`), reading the reward inputs
+        `inputs` ((field, width) side by side) through `task`'s signals, or directly when
+        `task` is None (see `FeatureModel`)."""
+        from .._stlc import _RewardKernel
+
+        if self.input_dim is None:
+            raise RuntimeError("MLPReward.kernel: the model is not fitted")
+        last_w, last_b = self._fast[-1]
+        return _RewardKernel.mlp(
+            task, list(inputs), list(self._fast[:-1]), last_w, float(last_b[0]), self.range
+        )
+
     def torch_network(self) -> Any:
         """The trained network as a float32 `torch.nn.Sequential` on standardised inputs
         (what `fit` trained; `predict` must agree with it)."""
@@ -705,6 +718,26 @@ class GPReward(RewardModel):
         for s in range(0, len(q), 4096):  # bounds the (B, N) kernel block
             out[s : s + 4096] = self._kernel(q[s : s + 4096]) @ self.alpha
         return np.clip(self.y_scale * (self.constant + out), -self.range, self.range)
+
+    def kernel(self, task: Any, inputs: Sequence[tuple[str, int]]) -> Any:
+        """The posterior mean in Rust (`stlc._stlc._RewardKernel`; see `MLPReward.kernel`)."""
+        from .._stlc import _RewardKernel
+
+        if self.input_dim is None:
+            raise RuntimeError("GPReward.kernel: the model is not fitted")
+        return _RewardKernel.gp(
+            task,
+            list(inputs),
+            np.ascontiguousarray(self.Z, dtype=np.float64),
+            np.asarray(self.alpha, dtype=np.float64),
+            np.asarray(self.mean, dtype=np.float64),
+            np.asarray(self.std, dtype=np.float64),
+            np.asarray(self.lengthscale, dtype=np.float64),
+            self.outputscale,
+            self.y_scale,
+            self.constant,
+            self.range,
+        )
 
     def gpytorch_predict(self, X: np.ndarray) -> np.ndarray:
         """The posterior mean from the fitted gpytorch model itself, clamped like `predict`

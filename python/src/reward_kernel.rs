@@ -1,0 +1,257 @@
+//! `_RewardKernel`: the per-step reward path of AL-STL training in one call, from the
+//! environment's reward inputs x (e.g. achieved and desired goal) to R(x): the task's
+//! signals computed from x (when the model reads signals), then the model's forward pass
+//! (`stlc_runtime::reward`). The Python path did the same in three layers of numpy
+//! calls (≈ 80–90 µs per step for a 2 000-point GP; this is a few µs).
+
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use stlc_compiler::{bindings, hir};
+use stlc_runtime::reward::{Gp, GpScalars, Mlp, RewardModel};
+
+use crate::{value_err, PyTask};
+
+/// How reward inputs become model features.
+enum Features {
+    /// The inputs themselves.
+    Inputs,
+    /// The task's signals (every signal, declaration order, vector components in order),
+    /// computed from the input fields laid side by side in x.
+    Signals {
+        task: Box<hir::Task>,
+        /// (field name, offset in x, width).
+        fields: Vec<(String, usize, usize)>,
+        dim: usize,
+    },
+}
+
+#[pyclass(module = "stlc", frozen, name = "_RewardKernel")]
+pub(crate) struct PyRewardKernel {
+    input_dim: usize,
+    features: Features,
+    model: RewardModel,
+}
+
+fn features(task: Option<&PyTask>, inputs: Vec<(String, usize)>) -> PyResult<(usize, Features)> {
+    let input_dim: usize = inputs.iter().map(|(_, w)| *w).sum();
+    let Some(t) = task else {
+        return Ok((input_dim, Features::Inputs));
+    };
+    let mut fields = Vec::with_capacity(inputs.len());
+    let mut offset = 0;
+    for (name, width) in inputs {
+        fields.push((name, offset, width));
+        offset += width;
+    }
+    for name in bindings::fields_read(&t.task) {
+        if !fields.iter().any(|(f, _, _)| *f == name) {
+            return Err(PyValueError::new_err(format!(
+                "the task's signals read `{name}`, which is not among the reward inputs"
+            )));
+        }
+    }
+    let dim = t
+        .task
+        .signals
+        .iter()
+        .map(|s| match s.ty {
+            stlc_compiler::types::Ty::Vec(n) => n,
+            _ => 1,
+        })
+        .sum();
+    Ok((
+        input_dim,
+        Features::Signals {
+            task: Box::new(t.task.clone()),
+            fields,
+            dim,
+        },
+    ))
+}
+
+impl PyRewardKernel {
+    fn feature_dim(&self) -> usize {
+        match &self.features {
+            Features::Inputs => self.input_dim,
+            Features::Signals { dim, .. } => *dim,
+        }
+    }
+
+    fn new(input_dim: usize, features: Features, model: RewardModel) -> PyResult<Self> {
+        let k = PyRewardKernel {
+            input_dim,
+            features,
+            model,
+        };
+        if k.model.input_dim() != k.feature_dim() {
+            return Err(PyValueError::new_err(format!(
+                "the model reads {} features, the reward inputs give {}",
+                k.model.input_dim(),
+                k.feature_dim()
+            )));
+        }
+        Ok(k)
+    }
+
+    /// Features of B samples, row-major (B × feature_dim); `x` is B × input_dim.
+    fn featurize(&self, x: &[f64], rows: usize) -> PyResult<Vec<f64>> {
+        let Features::Signals { task, fields, dim } = &self.features else {
+            return Ok(x.to_vec());
+        };
+        let d = self.input_dim;
+        let cols: Vec<(String, bindings::Columns)> = fields
+            .iter()
+            .map(|(name, off, w)| {
+                let c = (0..*w)
+                    .map(|j| (0..rows).map(|i| x[i * d + off + j]).collect())
+                    .collect();
+                (name.clone(), bindings::Columns(c))
+            })
+            .collect();
+        let values =
+            bindings::compute_signals(task, |n| cols.iter().find(|(f, _)| f == n).map(|(_, c)| c))
+                .map_err(value_err)?;
+        let mut out = vec![0.0; rows * dim];
+        let mut j = 0;
+        for v in values {
+            for c in v.0 {
+                for (i, x) in c.into_iter().enumerate() {
+                    out[i * dim + j] = x;
+                }
+                j += 1;
+            }
+        }
+        Ok(out)
+    }
+
+    fn check_width(&self, width: usize) -> PyResult<()> {
+        if width != self.input_dim {
+            return Err(PyValueError::new_err(format!(
+                "reward input has width {width}, expected {}",
+                self.input_dim
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn f32_layer(w: &PyReadonlyArray2<'_, f32>) -> PyResult<Vec<f32>> {
+    Ok(w.as_array().iter().copied().collect())
+}
+
+#[pymethods]
+impl PyRewardKernel {
+    /// An MLP: `layers` are (W (in, out) float32, b (out,) float32) of the hidden layers
+    /// (standardisation folded into the first), `out_w` (last hidden,) and `out_b` the
+    /// output layer. `task` None: the model reads the inputs; otherwise the task's signals.
+    #[staticmethod]
+    #[pyo3(signature = (task, inputs, layers, out_w, out_b, range))]
+    fn mlp(
+        task: Option<PyRef<'_, PyTask>>,
+        inputs: Vec<(String, usize)>,
+        layers: Vec<(PyReadonlyArray2<'_, f32>, PyReadonlyArray1<'_, f32>)>,
+        out_w: PyReadonlyArray1<'_, f32>,
+        out_b: f32,
+        range: f64,
+    ) -> PyResult<Self> {
+        let (input_dim, feats) = features(task.as_deref(), inputs)?;
+        let mut ls = Vec::with_capacity(layers.len());
+        for (w, b) in &layers {
+            if w.shape()[1] != b.len() {
+                return Err(PyValueError::new_err(format!(
+                    "layer weights have {} outputs, biases {}",
+                    w.shape()[1],
+                    b.len()
+                )));
+            }
+            ls.push((f32_layer(w)?, b.as_array().to_vec()));
+        }
+        let first_in = layers.first().map_or(out_w.len(), |(w, _)| w.shape()[0]);
+        let m =
+            Mlp::new(first_in, ls, out_w.as_array().to_vec(), out_b, range).map_err(value_err)?;
+        Self::new(input_dim, feats, RewardModel::Mlp(m))
+    }
+
+    /// An exact GP's posterior mean (see `GPReward`): `z` (n, d) standardised training
+    /// inputs divided by the lengthscales, `alpha` (n,), `mean`/`std`/`lengthscale` (d,).
+    #[staticmethod]
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (task, inputs, z, alpha, mean, std, lengthscale, outputscale, y_scale, constant, range))]
+    fn gp(
+        task: Option<PyRef<'_, PyTask>>,
+        inputs: Vec<(String, usize)>,
+        z: PyReadonlyArray2<'_, f64>,
+        alpha: PyReadonlyArray1<'_, f64>,
+        mean: PyReadonlyArray1<'_, f64>,
+        std: PyReadonlyArray1<'_, f64>,
+        lengthscale: PyReadonlyArray1<'_, f64>,
+        outputscale: f64,
+        y_scale: f64,
+        constant: f64,
+        range: f64,
+    ) -> PyResult<Self> {
+        let (input_dim, feats) = features(task.as_deref(), inputs)?;
+        if z.shape()[1] != mean.len() {
+            return Err(PyValueError::new_err(format!(
+                "Z has {} columns, mean {} entries",
+                z.shape()[1],
+                mean.len()
+            )));
+        }
+        let g = Gp::new(
+            z.as_array().iter().copied().collect(),
+            alpha.as_array().to_vec(),
+            mean.as_array().to_vec(),
+            &std.as_array().to_vec(),
+            &lengthscale.as_array().to_vec(),
+            GpScalars {
+                outputscale,
+                y_scale,
+                constant,
+                range,
+            },
+        )
+        .map_err(value_err)?;
+        Self::new(input_dim, feats, RewardModel::Gp(g))
+    }
+
+    #[getter]
+    fn input_dim(&self) -> usize {
+        self.input_dim
+    }
+
+    #[getter(feature_dim)]
+    fn py_feature_dim(&self) -> usize {
+        self.feature_dim()
+    }
+
+    /// R(x) of one reward-input vector (shape (input_dim,)).
+    fn __call__(&self, x: PyReadonlyArray1<'_, f64>) -> PyResult<f64> {
+        let x = x.as_array();
+        self.check_width(x.len())?;
+        let v: Vec<f64> = x.iter().copied().collect();
+        let f = self.featurize(&v, 1)?;
+        self.model.predict(&f).map_err(value_err)
+    }
+
+    /// R of every row of `x` (shape (B, input_dim)).
+    fn predict<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArray2<'_, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let shape = x.shape().to_vec();
+        self.check_width(shape[1])?;
+        let v: Vec<f64> = x.as_array().iter().copied().collect();
+        let f = self.featurize(&v, shape[0])?;
+        let dim = self.feature_dim().max(1);
+        let out = f
+            .chunks_exact(dim)
+            .take(shape[0])
+            .map(|row| self.model.predict(row))
+            .collect::<Result<Vec<f64>, _>>()
+            .map_err(value_err)?;
+        Ok(PyArray1::from_vec(py, out))
+    }
+}

@@ -1,0 +1,514 @@
+//! Reward-model inference, one state at a time.
+//!
+//! AL-STL scores every environment step with the learned reward model. The models are
+//! fitted in Python (torch, gpytorch); what runs on every step is their forward pass,
+//! and from Python that pass costs more in call overhead and temporaries than in
+//! arithmetic (≈ 40–50 µs for a 2 000-point GP, next to panda-gym's ≈ 1 ms step). Here it is
+//! one loop over weights that stay laid out for it.
+//!
+//! Both models take the *feature* vector (what the model was fitted on) and return the
+//! reward clamped to ±range, exactly the formulas of `stlc.learn.reward`:
+//! - [`Mlp`]: ReLU hidden layers, a linear output, float32 like the trained network
+//!   (input standardisation already folded into the first layer by the caller);
+//! - [`Gp`]: the posterior mean c + σ²·Σᵢ αᵢ exp(−½‖q − zᵢ‖²) of an exact GP with an ARD RBF
+//!   kernel, q = (x − μ)/(s·ℓ), in float64.
+
+use std::fmt;
+
+/// Why a model could not be built from the given arrays.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ModelError(pub String);
+
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ModelError {}
+
+fn err<T>(msg: impl Into<String>) -> Result<T, ModelError> {
+    Err(ModelError(msg.into()))
+}
+
+fn check_range(range: f64) -> Result<(), ModelError> {
+    if range.is_finite() && range > 0.0 {
+        Ok(())
+    } else {
+        err(format!("range must be finite and > 0, got {range}"))
+    }
+}
+
+fn all_finite<T: Copy + Into<f64>>(name: &str, v: &[T]) -> Result<(), ModelError> {
+    match v.iter().position(|x| !(*x).into().is_finite()) {
+        None => Ok(()),
+        Some(i) => err(format!("{name} is not finite at index {i}")),
+    }
+}
+
+/// One fully connected layer: `w` is (inputs × outputs), row-major, so the forward pass
+/// adds one contiguous row per input (a loop the compiler vectorises).
+#[derive(Debug, Clone, PartialEq)]
+struct Dense {
+    w: Vec<f32>,
+    b: Vec<f32>,
+    inputs: usize,
+}
+
+impl Dense {
+    fn outputs(&self) -> usize {
+        self.b.len()
+    }
+
+    fn forward(&self, x: &[f32], out: &mut Vec<f32>) {
+        out.clear();
+        out.extend_from_slice(&self.b);
+        let n = self.outputs();
+        for (&xi, row) in x.iter().zip(self.w.chunks_exact(n)) {
+            axpy(xi, row, out);
+        }
+        for o in out.iter_mut() {
+            *o = o.max(0.0);
+        }
+    }
+}
+
+/// out += a·w. In lanes of 8 so that it compiles to packed multiply-adds (the plain zip
+/// loop stayed scalar: 16 µs for a 200 × 200 layer instead of ≈ 3).
+fn axpy(a: f32, w: &[f32], out: &mut [f32]) {
+    let mut oc = out.chunks_exact_mut(8);
+    let mut wc = w.chunks_exact(8);
+    for (o, w) in (&mut oc).zip(&mut wc) {
+        let o: &mut [f32; 8] = o.try_into().expect("lane of 8");
+        let w: &[f32; 8] = w.try_into().expect("lane of 8");
+        for (o, w) in o.iter_mut().zip(w) {
+            *o += a * w;
+        }
+    }
+    for (o, w) in oc.into_remainder().iter_mut().zip(wc.remainder()) {
+        *o += a * w;
+    }
+}
+
+/// An MLP with ReLU hidden layers and one linear output.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mlp {
+    hidden: Vec<Dense>,
+    out_w: Vec<f32>,
+    out_b: f32,
+    range: f64,
+}
+
+impl Mlp {
+    /// `layers` are (weights (in × out, row-major), biases (out)) for every hidden layer;
+    /// `out_w` (the last hidden width) and `out_b` the output layer; `input_dim` the
+    /// feature count.
+    pub fn new(
+        input_dim: usize,
+        layers: Vec<(Vec<f32>, Vec<f32>)>,
+        out_w: Vec<f32>,
+        out_b: f32,
+        range: f64,
+    ) -> Result<Mlp, ModelError> {
+        check_range(range)?;
+        if input_dim == 0 {
+            return err("the MLP needs at least one input");
+        }
+        let mut width = input_dim;
+        let mut hidden = Vec::with_capacity(layers.len());
+        for (i, (w, b)) in layers.into_iter().enumerate() {
+            if b.is_empty() || w.len() != width * b.len() {
+                return err(format!(
+                    "layer {i}: weights have {} entries, expected {width} × {} = {}",
+                    w.len(),
+                    b.len(),
+                    width * b.len()
+                ));
+            }
+            all_finite(&format!("layer {i} weights"), &w)?;
+            all_finite(&format!("layer {i} biases"), &b)?;
+            let outputs = b.len();
+            hidden.push(Dense {
+                w,
+                b,
+                inputs: width,
+            });
+            width = outputs;
+        }
+        if out_w.len() != width {
+            return err(format!(
+                "output layer has {} weights, expected {width}",
+                out_w.len()
+            ));
+        }
+        all_finite("output weights", &out_w)?;
+        all_finite("output bias", &[out_b])?;
+        Ok(Mlp {
+            hidden,
+            out_w,
+            out_b,
+            range,
+        })
+    }
+
+    pub fn input_dim(&self) -> usize {
+        self.hidden.first().map_or(self.out_w.len(), |l| l.inputs)
+    }
+
+    /// The reward of one feature vector (`x.len() == input_dim()`).
+    pub fn predict(&self, x: &[f64]) -> f64 {
+        debug_assert_eq!(x.len(), self.input_dim());
+        let mut a: Vec<f32> = x.iter().map(|v| *v as f32).collect();
+        let mut b = Vec::new();
+        for layer in &self.hidden {
+            layer.forward(&a, &mut b);
+            std::mem::swap(&mut a, &mut b);
+        }
+        let y: f32 = a.iter().zip(&self.out_w).map(|(h, w)| h * w).sum::<f32>() + self.out_b;
+        f64::from(y).clamp(-self.range, self.range)
+    }
+}
+
+/// The posterior mean of an exact GP with a scaled ARD RBF kernel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gp {
+    dim: usize,
+    /// Training inputs, standardised and divided by the lengthscales, row-major (n × dim).
+    z: Vec<f64>,
+    z2: Vec<f64>,
+    alpha: Vec<f64>,
+    mean: Vec<f64>,
+    /// 1 / (std · lengthscale), per input.
+    inv_scale: Vec<f64>,
+    outputscale: f64,
+    y_scale: f64,
+    constant: f64,
+    range: f64,
+}
+
+/// The scalars of a [`Gp`] besides its arrays.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GpScalars {
+    pub outputscale: f64,
+    pub y_scale: f64,
+    pub constant: f64,
+    pub range: f64,
+}
+
+impl Gp {
+    /// `z`: n × dim row-major; `alpha`: n; `mean`, `std`, `lengthscale`: dim each.
+    pub fn new(
+        z: Vec<f64>,
+        alpha: Vec<f64>,
+        mean: Vec<f64>,
+        std: &[f64],
+        lengthscale: &[f64],
+        s: GpScalars,
+    ) -> Result<Gp, ModelError> {
+        check_range(s.range)?;
+        let dim = mean.len();
+        if dim == 0 {
+            return err("the GP needs at least one input");
+        }
+        if std.len() != dim || lengthscale.len() != dim {
+            return err(format!(
+                "mean, std and lengthscale must have one entry per input: {dim}, {}, {}",
+                std.len(),
+                lengthscale.len()
+            ));
+        }
+        if alpha.is_empty() || z.len() != alpha.len() * dim {
+            return err(format!(
+                "Z has {} entries, expected {} points × {dim} inputs",
+                z.len(),
+                alpha.len()
+            ));
+        }
+        for (name, v) in [
+            ("Z", &z[..]),
+            ("alpha", &alpha[..]),
+            ("mean", &mean[..]),
+            ("std", std),
+            ("lengthscale", lengthscale),
+        ] {
+            all_finite(name, v)?;
+        }
+        if let Some(i) = std
+            .iter()
+            .zip(lengthscale)
+            .position(|(s, l)| !(*s > 0.0 && *l > 0.0))
+        {
+            return err(format!("std and lengthscale must be > 0 (input {i})"));
+        }
+        all_finite(
+            "outputscale, y_scale, constant",
+            &[s.outputscale, s.y_scale, s.constant],
+        )?;
+        let z2 = z
+            .chunks_exact(dim)
+            .map(|r| r.iter().map(|v| v * v).sum())
+            .collect();
+        let inv_scale = std
+            .iter()
+            .zip(lengthscale)
+            .map(|(s, l)| 1.0 / (s * l))
+            .collect();
+        Ok(Gp {
+            dim,
+            z,
+            z2,
+            alpha,
+            mean,
+            inv_scale,
+            outputscale: s.outputscale,
+            y_scale: s.y_scale,
+            constant: s.constant,
+            range: s.range,
+        })
+    }
+
+    pub fn input_dim(&self) -> usize {
+        self.dim
+    }
+
+    pub fn points(&self) -> usize {
+        self.alpha.len()
+    }
+
+    /// The reward of one feature vector (`x.len() == input_dim()`).
+    pub fn predict(&self, x: &[f64]) -> f64 {
+        debug_assert_eq!(x.len(), self.dim);
+        let q: Vec<f64> = x
+            .iter()
+            .zip(&self.mean)
+            .zip(&self.inv_scale)
+            .map(|((v, m), s)| (v - m) * s)
+            .collect();
+        let qq: f64 = q.iter().map(|v| v * v).sum();
+        let mut mu = 0.0;
+        for ((row, z2), a) in self.z.chunks_exact(self.dim).zip(&self.z2).zip(&self.alpha) {
+            let dot: f64 = row.iter().zip(&q).map(|(z, q)| z * q).sum();
+            // ‖q − z‖² expanded as the Python path computes it; max(·, 0) for rounding.
+            let d2 = (z2 - 2.0 * dot + qq).max(0.0);
+            mu += (-0.5 * d2).exp() * a;
+        }
+        (self.y_scale * (self.constant + self.outputscale * mu)).clamp(-self.range, self.range)
+    }
+}
+
+/// Either model.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RewardModel {
+    Mlp(Mlp),
+    Gp(Gp),
+}
+
+impl RewardModel {
+    pub fn input_dim(&self) -> usize {
+        match self {
+            RewardModel::Mlp(m) => m.input_dim(),
+            RewardModel::Gp(g) => g.input_dim(),
+        }
+    }
+
+    /// The reward of one feature vector; `x.len()` must be `input_dim()`.
+    pub fn predict(&self, x: &[f64]) -> Result<f64, ModelError> {
+        if x.len() != self.input_dim() {
+            return err(format!(
+                "expected {} reward features, got {}",
+                self.input_dim(),
+                x.len()
+            ));
+        }
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return err(format!("reward feature {i} is not finite ({})", x[i]));
+        }
+        Ok(match self {
+            RewardModel::Mlp(m) => m.predict(x),
+            RewardModel::Gp(g) => g.predict(x),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The textbook forward pass in f64 (the reference the f32 one must track).
+    fn mlp_reference(layers: &[(Vec<f32>, Vec<f32>)], out_w: &[f32], out_b: f32, x: &[f64]) -> f64 {
+        let mut h: Vec<f64> = x.to_vec();
+        for (w, b) in layers {
+            let n = b.len();
+            h = (0..n)
+                .map(|j| {
+                    let s: f64 = h
+                        .iter()
+                        .enumerate()
+                        .map(|(i, v)| v * f64::from(w[i * n + j]))
+                        .sum();
+                    (s + f64::from(b[j])).max(0.0)
+                })
+                .collect();
+        }
+        h.iter()
+            .zip(out_w)
+            .map(|(v, w)| v * f64::from(*w))
+            .sum::<f64>()
+            + f64::from(out_b)
+    }
+
+    /// The GP mean from the definition, ‖q − z‖² summed directly.
+    fn gp_reference(
+        z: &[f64],
+        alpha: &[f64],
+        mean: &[f64],
+        std: &[f64],
+        ls: &[f64],
+        s: GpScalars,
+        x: &[f64],
+    ) -> f64 {
+        let d = mean.len();
+        let q: Vec<f64> = (0..d)
+            .map(|j| (x[j] - mean[j]) / (std[j] * ls[j]))
+            .collect();
+        let mu: f64 = z
+            .chunks(d)
+            .zip(alpha)
+            .map(|(r, a)| {
+                let d2: f64 = r.iter().zip(&q).map(|(z, q)| (z - q) * (z - q)).sum();
+                a * (-0.5 * d2).exp()
+            })
+            .sum();
+        (s.y_scale * (s.constant + s.outputscale * mu)).clamp(-s.range, s.range)
+    }
+
+    fn vec_f32(n: usize) -> impl Strategy<Value = Vec<f32>> {
+        prop::collection::vec(-1.0f32..1.0, n)
+    }
+
+    /// (input dim, hidden layers, output weights, output bias, x).
+    type MlpCase = (usize, Vec<(Vec<f32>, Vec<f32>)>, Vec<f32>, f32, Vec<f64>);
+
+    fn mlp_case() -> impl Strategy<Value = MlpCase> {
+        (1usize..5, prop::collection::vec(1usize..24, 0..3)).prop_flat_map(|(d, widths)| {
+            let mut dims = vec![d];
+            dims.extend(&widths);
+            let layers: Vec<_> = dims
+                .windows(2)
+                .map(|w| (vec_f32(w[0] * w[1]), vec_f32(w[1])))
+                .collect();
+            let last = *dims.last().unwrap();
+            (
+                Just(d),
+                layers,
+                vec_f32(last),
+                -1.0f32..1.0,
+                prop::collection::vec(-3.0f64..3.0, d),
+            )
+        })
+    }
+
+    proptest! {
+        #[test]
+        fn mlp_matches_the_reference((d, layers, out_w, out_b, x) in mlp_case()) {
+            let m = Mlp::new(d, layers.clone(), out_w.clone(), out_b, 1e9).unwrap();
+            let want = mlp_reference(&layers, &out_w, out_b, &x);
+            let got = m.predict(&x);
+            prop_assert!((got - want).abs() <= 1e-4 * (1.0 + want.abs()), "{got} vs {want}");
+        }
+
+        #[test]
+        fn gp_matches_the_reference(
+            (d, n) in (1usize..5, 1usize..40),
+            seed in any::<u64>(),
+        ) {
+            // Deterministic pseudo-random arrays from the seed (shapes drive the strategy).
+            let mut state = seed | 1;
+            let mut next = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state % 20_001) as f64 / 10_000.0 - 1.0
+            };
+            let z: Vec<f64> = (0..n * d).map(|_| 2.0 * next()).collect();
+            let alpha: Vec<f64> = (0..n).map(|_| next()).collect();
+            let mean: Vec<f64> = (0..d).map(|_| next()).collect();
+            let std: Vec<f64> = (0..d).map(|_| 0.5 + next().abs()).collect();
+            let ls: Vec<f64> = (0..d).map(|_| 0.3 + next().abs()).collect();
+            let x: Vec<f64> = (0..d).map(|_| 2.0 * next()).collect();
+            let s = GpScalars { outputscale: 1.5, y_scale: 0.7, constant: 0.1, range: 1e9 };
+            let g = Gp::new(z.clone(), alpha.clone(), mean.clone(), &std, &ls, s).unwrap();
+            let want = gp_reference(&z, &alpha, &mean, &std, &ls, s, &x);
+            let got = g.predict(&x);
+            prop_assert!((got - want).abs() <= 1e-9 * (1.0 + want.abs()), "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn outputs_are_clamped_to_the_range() {
+        let m = Mlp::new(1, vec![], vec![10.0], 0.0, 1.0).unwrap();
+        assert_eq!(m.predict(&[5.0]), 1.0);
+        assert_eq!(m.predict(&[-5.0]), -1.0);
+        assert_eq!(m.predict(&[0.05]), f64::from(10.0f32 * 0.05f32));
+    }
+
+    #[test]
+    fn bad_shapes_and_values_are_errors() {
+        assert!(Mlp::new(
+            2,
+            vec![(vec![0.0; 3], vec![0.0; 2])],
+            vec![0.0; 2],
+            0.0,
+            1.0
+        )
+        .is_err());
+        assert!(Mlp::new(
+            2,
+            vec![(vec![0.0; 4], vec![0.0; 2])],
+            vec![0.0; 3],
+            0.0,
+            1.0
+        )
+        .is_err());
+        assert!(Mlp::new(1, vec![], vec![f32::NAN], 0.0, 1.0).is_err());
+        assert!(Mlp::new(1, vec![], vec![1.0], 0.0, 0.0).is_err());
+        let s = GpScalars {
+            outputscale: 1.0,
+            y_scale: 1.0,
+            constant: 0.0,
+            range: 1.0,
+        };
+        assert!(Gp::new(
+            vec![0.0; 3],
+            vec![1.0, 2.0],
+            vec![0.0; 2],
+            &[1.0; 2],
+            &[1.0; 2],
+            s
+        )
+        .is_err());
+        assert!(Gp::new(
+            vec![0.0; 2],
+            vec![1.0],
+            vec![0.0; 2],
+            &[1.0, 0.0],
+            &[1.0; 2],
+            s
+        )
+        .is_err());
+        let g = Gp::new(
+            vec![0.0; 2],
+            vec![1.0],
+            vec![0.0; 2],
+            &[1.0; 2],
+            &[1.0; 2],
+            s,
+        )
+        .unwrap();
+        let m = RewardModel::Gp(g);
+        assert!(m.predict(&[0.0]).is_err());
+        assert!(m.predict(&[0.0, f64::NAN]).is_err());
+        assert_eq!(m.predict(&[0.0, 0.0]).unwrap(), 1.0);
+    }
+}

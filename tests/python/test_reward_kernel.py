@@ -1,0 +1,91 @@
+"""The Rust reward kernel (`_RewardKernel`, `FeatureModel`'s per-step path) against the
+numpy path it replaces: the same signals and forward pass, for every task of the paper,
+both model kinds and both feature modes, and the same errors on bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import stlc
+import torch
+from stlc._stlc import _RewardKernel
+from stlc.learn.features import FeatureModel, Featurizer
+from stlc.learn.reward import GPReward, MLPReward
+
+torch.set_num_threads(1)
+
+ROOT = Path(__file__).resolve().parents[2]
+TASKS = ["door", "panda_reach", "pick_place", "frozenlake4x4", "frozenlake8x8"]
+
+
+def fitted(task: stlc.Task, kind: str, mode: str | None = None, seed: int = 0) -> FeatureModel:
+    feat = Featurizer(task, mode)
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(300, feat.input_dim))
+    F = feat(X)
+    y = np.tanh(F @ rng.normal(size=F.shape[1]))
+    model = MLPReward([16, 24], 1.0, epochs=5, seed=seed) if kind == "mlp" else GPReward(1.0, iterations=5)
+    model.fit(F, y)
+    return FeatureModel(model, feat, offset=0.25)
+
+
+@pytest.mark.parametrize("name", TASKS)
+@pytest.mark.parametrize("kind", ["mlp", "gp"])
+@pytest.mark.parametrize("mode", ["signals", "inputs"])
+def test_kernel_agrees_with_numpy(name: str, kind: str, mode: str) -> None:
+    task = stlc.load(ROOT / "tasks" / f"{name}.task")
+    fm = fitted(task, kind, mode)
+    assert fm.kernel is not None
+    assert fm.kernel.input_dim == fm.featurizer.input_dim
+    rng = np.random.default_rng(7)
+    X = rng.normal(size=(40, fm.featurizer.input_dim)) * 2.0
+    want = fm.model.predict(fm.featurizer(X)) - fm.offset
+    one = np.array([fm.predict(x) for x in X])
+    few = fm.predict(X[:3])
+    many = fm.predict(X)  # numpy path (more rows than KERNEL_ROWS)
+    # float32 MLP: summation order differs from numpy's BLAS; the GP is float64.
+    tol = 1e-5 if kind == "mlp" else 1e-12
+    np.testing.assert_allclose(one, want, atol=tol, rtol=0)
+    np.testing.assert_allclose(few, want[:3], atol=tol, rtol=0)
+    np.testing.assert_array_equal(many, want)
+    assert isinstance(fm.predict(X[0]), float)
+
+
+def test_kernel_reads_signals_not_inputs() -> None:
+    """In signals mode the kernel evaluates the task's bindings: a Reach model fitted on
+    d = ‖achieved − desired‖ gives the same reward to every pair at the same distance."""
+    task = stlc.load(ROOT / "tasks/panda_reach.task")
+    fm = fitted(task, "mlp")
+    assert fm.featurizer.mode == "signals" and fm.kernel.feature_dim == 1
+    a = fm.predict(np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    b = fm.predict(np.array([0.3, 0.5, 0.2, 0.3, 0.5, 0.3]))
+    assert a == pytest.approx(b, abs=1e-6)
+
+
+def test_kernel_bad_input() -> None:
+    task = stlc.load(ROOT / "tasks/panda_reach.task")
+    fm = fitted(task, "gp")
+    with pytest.raises(ValueError, match="width 5, expected 6"):
+        fm.predict(np.zeros(5))
+    with pytest.raises(ValueError, match="achieved_goal.*not finite"):
+        fm.predict(np.array([np.nan, 0, 0, 0, 0, 0.0]))
+    inputs = fitted(task, "mlp", "inputs")
+    with pytest.raises(ValueError, match="feature 0 is not finite"):
+        inputs.predict(np.array([np.inf, 0, 0, 0, 0, 0.0]))
+    # Shapes that do not fit are refused when the kernel is built, not on the first step.
+    m = inputs.model
+    last_w, last_b = m._fast[-1]
+    with pytest.raises(ValueError, match="model reads 6 features, the reward inputs give 4"):
+        _RewardKernel.mlp(None, [("a", 4)], list(m._fast[:-1]), last_w, float(last_b[0]), 1.0)
+    with pytest.raises(ValueError, match="output layer has 3 weights"):
+        _RewardKernel.mlp(None, [("a", 6)], list(m._fast[:-1]), last_w[:3], 0.0, 1.0)
+    with pytest.raises(ValueError, match="range must be finite and > 0"):
+        _RewardKernel.mlp(None, [("a", 6)], list(m._fast[:-1]), last_w, 0.0, 0.0)
+    bad = [(W.copy(), b) for W, b in m._fast[:-1]]
+    bad[0][0][0, 0] = np.nan
+    with pytest.raises(ValueError, match="layer 0 weights is not finite"):
+        _RewardKernel.mlp(None, [("a", 6)], bad, last_w, 0.0, 1.0)
+    with pytest.raises(ValueError, match="read `achieved_goal`, which is not among the reward inputs"):
+        _RewardKernel.mlp(task._t, [("desired_goal", 3)], list(m._fast[:-1]), last_w, 0.0, 1.0)
