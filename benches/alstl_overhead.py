@@ -4,9 +4,15 @@ robustness and PGA bonus) against the bare environment, on the same random actio
 
     .venv/bin/python benches/alstl_overhead.py [--steps N] [--tasks door panda_reach ...]
 
-Prints µs per step for both and the overhead in % of the bare step (target: under 5 %).
-No thresholds: timings on a shared machine are noisy, so each is the best of `--repeats`
-alternating runs.
+Prints µs per step for both and the overhead in % of the bare step (target: under 5 %),
+measured two ways:
+- `A/B`: the training env against a separate bare env, best of `--repeats` alternating
+  runs. The simulator's own step varies by a few % from run to run, as much as the
+  overhead itself, so this column is noisy.
+- `inside`: in the same run of the training env, the time spent in the bare env's
+  `step`/`reset` (timed from the inside) against the total; the difference is exactly
+  what the layers above it cost, without run-to-run noise. The best of the repeats.
+No thresholds (timings on a shared machine are noisy).
 """
 
 from __future__ import annotations
@@ -40,6 +46,33 @@ def time_steps(env: Any, steps: int, seed: int) -> float:
     return (time.perf_counter() - t0) / steps
 
 
+class Stopwatch:
+    """Wraps an env's `step` and `reset` and adds up the time spent in them."""
+
+    def __init__(self, env: Any) -> None:
+        self.total = 0.0
+        for name in ("step", "reset"):
+            inner = getattr(env, name)
+
+            def timed(*a: Any, _inner: Any = inner, **kw: Any) -> Any:
+                t0 = time.perf_counter()
+                try:
+                    return _inner(*a, **kw)
+                finally:
+                    self.total += time.perf_counter() - t0
+
+            setattr(env, name, timed)
+
+
+def innermost(env: Any) -> Any:
+    """The task env under the wrappers of the training env."""
+    from stlc.envs import TaskEnv
+
+    while not isinstance(env, TaskEnv):
+        env = env.env
+    return env
+
+
 def fitted_model(task: Any) -> FeatureModel:
     feat = Featurizer(task)
     rng = np.random.default_rng(0)
@@ -62,18 +95,33 @@ def main() -> None:
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)  # as `stlc run` does
-    print(f"{'task':<12} {'bare µs/step':>13} {'training env µs/step':>21} {'overhead':>9}")
+    print(
+        f"{'task':<12} {'bare µs/step':>13} {'training env µs/step':>21} {'A/B':>8}"
+        f" {'inside: env µs':>15} {'ours µs':>8} {'overhead':>9}"
+    )
     for name in args.tasks:
         task = stlc.load(ROOT / "tasks" / f"{name}.task")
         holder = training.RewardHolder(fitted_model(task))
         bare = make(task, seed=0)
         full = training.make_train_env(task, 0, holder, training.reward_settings(task))
+        watch = Stopwatch(innermost(full))
         # Alternate bare and full runs so drifts in machine load hit both alike.
         tb, tf = float("inf"), float("inf")
+        inside = (float("inf"), 0.0)
         for s in range(args.repeats):
             tb = min(tb, time_steps(bare, args.steps, s))
-            tf = min(tf, time_steps(full, args.steps, s))
-        print(f"{name:<12} {tb * 1e6:>13.1f} {tf * 1e6:>21.1f} {100 * (tf - tb) / tb:>8.2f}%")
+            watch.total = 0.0
+            t_full = time_steps(full, args.steps, s)
+            tf = min(tf, t_full)
+            env_part = watch.total / args.steps
+            ours = t_full - env_part
+            if ours / env_part < inside[1] / inside[0] or s == 0:
+                inside = (env_part, ours)
+        env_part, ours = inside
+        print(
+            f"{name:<12} {tb * 1e6:>13.1f} {tf * 1e6:>21.1f} {100 * (tf - tb) / tb:>7.2f}%"
+            f" {env_part * 1e6:>15.1f} {ours * 1e6:>8.1f} {100 * ours / env_part:>8.2f}%"
+        )
         bare.close()
         full.close()
 

@@ -88,7 +88,7 @@ def weights(row: dict[str, str], names: list[str]) -> np.ndarray:
     return np.array([float(row[f"weight_{n}"]) for n in names])
 
 
-@pytest.mark.parametrize(("task", "steps"), [("frozenlake4x4", 20000)])
+@pytest.mark.parametrize(("task", "steps"), [("frozenlake4x4", 20000), ("frozenlake8x8", 60000)])
 def test_frozenlake_learns_and_weights_become_uniform(tmp_path: Path, task: str, steps: int) -> None:
     out = tmp_path / task
     stlc_run(

@@ -386,9 +386,10 @@ class MLPReward(RewardModel):
 
     Inputs are standardised with the training set's mean and std (stored with the model);
     targets stay in [−range, range], and predictions are clamped to it. Training runs in
-    float32 with torch; prediction is a float64 numpy forward pass of the trained weights,
+    float32 with torch; prediction is a float32 numpy forward pass of the trained weights,
     with the standardisation folded into the first layer, because it runs on every
-    environment step where torch's per-call overhead would dominate.
+    environment step where torch's per-call overhead would dominate (and `kernel` gives
+    the same pass in Rust, which `FeatureModel` uses for single states).
     """
 
     kind = "mlp"

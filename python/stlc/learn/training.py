@@ -63,35 +63,58 @@ class RewardHolder:
 
 @dataclass
 class EnvSettings:
-    """How the rewards of the training env are formed."""
+    """How the rewards of the training env are formed.
+
+    `offset` is subtracted from the model's R ∈ [−Δ_R, Δ_R]: `offset` form, R − Δ_R ≤ 0
+    (every step costs, so an episode that ends on success is worth ending); `potential`
+    form, Φ = R + Δ_R ≥ 0 (see `reward_settings`). `pga_floor` is the PGA the end bonus
+    counts from (see `pga_bonus`)."""
 
     form: str
     shaping_gamma: float | None
     offset: float
     pga_lambda: float
     beta: float
+    pga_floor: float
 
 
 def reward_settings(task: Any) -> EnvSettings:
+    """The potential of `form = potential` is Φ = R + Δ_R, never negative. The shaped return
+    telescopes to γᵀΦ(s_T) − Φ(s_0) when the episode ends in s_T, and to −Φ(s_0) for an
+    episode that never ends, so where the episode may end matters through the sign of
+    Φ there: with Φ < 0 in holes (R itself), ending in one is worse than wandering
+    forever, and an agent that has not yet found the goal learns to stand still
+    (measured on FrozenLake 8x8: 0 % with Φ = R, 100 % after 10k steps with Φ = R + Δ_R)."""
     form = str(getattr(task.reward, "form", "state"))
+    rng = float(task.reward.range)
     return EnvSettings(
         form=form,
         shaping_gamma=float(task.learn.gamma) if form == "potential" else None,
-        offset=float(task.reward.range) if form == "offset" else 0.0,
+        offset={"offset": rng, "potential": -rng}.get(form, 0.0),
         pga_lambda=float(task.learn.pga_lambda),
         beta=float(task.learn.pga_bonus),
+        pga_floor=-float(task.learn.delta) * len(task.spec_names),
     )
 
 
-def pga_bonus(lam: float) -> Any:
-    """The PGA of the episode's normalised robustness (SignalRecorder puts it in info)."""
+def pga_bonus(lam: float, floor: float = 0.0) -> Any:
+    """The end-of-episode bonus: the PGA of the episode's normalised robustness
+    (SignalRecorder puts it in info), counted from `floor` and never below 0.
+
+    `floor` is −nΔ, the PGA of an episode that violates all n specs as far as they can be
+    violated, so the bonus runs from 0 (nothing satisfied) up to 2nΔ. The raw PGA is
+    negative for a failed episode; paid at the end, that makes an early end (a hole, a
+    fall) cost more, discounted, than failing slowly until the time limit, and the agent
+    learns to postpone the end instead of to reach the goal (measured on FrozenLake 8x8:
+    0 % success with the raw PGA, 100 % with it counted from −nΔ). A shift by a
+    constant changes nothing for episodes of fixed length (Door)."""
     from .. import pga
 
     def bonus(traj: Trajectory) -> float:
         values = traj.info.get("stl_normalized")
         if values is None:
             return 0.0
-        return float(pga([float(v) for v in values.values()], lam))
+        return max(0.0, float(pga([float(v) for v in values.values()], lam)) - floor)
 
     return bonus
 
@@ -155,7 +178,7 @@ def make_train_env(task: Any, seed: int, holder: RewardHolder, settings: EnvSett
     env = LearnedReward(
         env,
         holder,
-        pga_bonus(settings.pga_lambda),
+        pga_bonus(settings.pga_lambda, settings.pga_floor),
         settings.beta,
         goal_reward_fn=goal_reward(holder, task, settings.shaping_gamma) if task.learn.her else None,
         inputs=list(task.reward.inputs),
