@@ -6,9 +6,11 @@ robustness and PGA bonus) against the bare environment, on the same random actio
 
 Prints µs per step for both and the overhead in % of the bare step (target: under 5 %),
 measured two ways:
-- `A/B`: the training env against a separate bare env, best of `--repeats` alternating
-  runs. The simulator's own step varies by a few % from run to run, as much as the
-  overhead itself, so this column is noisy.
+- `A/B`: the training env against its own bare env (the same simulator instance, stepped
+  without the layers above it), the median over `--repeats` alternating pairs of runs.
+  It includes what the layers cost indirectly (the simulator's data they push out of
+  the caches), but the simulator's own step varies by a few % from run to run, as much
+  as the overhead itself, so this column is noisy.
 - `inside`: in the same run of the training env, the time spent in the bare env's
   `step`/`reset` (timed from the inside) against the total; the difference is exactly
   what the layers above it cost, without run-to-run noise. The best of the repeats.
@@ -25,7 +27,6 @@ from typing import Any
 import numpy as np
 import stlc
 import torch
-from stlc.envs import make
 from stlc.learn import training
 from stlc.learn.features import FeatureModel, Featurizer
 from stlc.learn.reward import make_reward_model
@@ -88,7 +89,7 @@ def fitted_model(task: Any) -> FeatureModel:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=1000)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=9)
     ap.add_argument("--tasks", nargs="*", default=["door", "panda_reach", "pick_place"])
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -102,27 +103,29 @@ def main() -> None:
     for name in args.tasks:
         task = stlc.load(ROOT / "tasks" / f"{name}.task")
         holder = training.RewardHolder(fitted_model(task))
-        bare = make(task, seed=0)
         full = training.make_train_env(task, 0, holder, training.reward_settings(task))
-        watch = Stopwatch(innermost(full))
+        bare = innermost(full)
+        watch = Stopwatch(bare)
         # Alternate bare and full runs so drifts in machine load hit both alike.
         tb, tf = float("inf"), float("inf")
         inside = (float("inf"), 0.0)
+        pairs = []
         for s in range(args.repeats):
-            tb = min(tb, time_steps(bare, args.steps, s))
+            t_bare = time_steps(bare, args.steps, s)
+            tb = min(tb, t_bare)
             watch.total = 0.0
             t_full = time_steps(full, args.steps, s)
             tf = min(tf, t_full)
+            pairs.append(t_full / t_bare - 1.0)
             env_part = watch.total / args.steps
             ours = t_full - env_part
             if ours / env_part < inside[1] / inside[0] or s == 0:
                 inside = (env_part, ours)
         env_part, ours = inside
         print(
-            f"{name:<12} {tb * 1e6:>13.1f} {tf * 1e6:>21.1f} {100 * (tf - tb) / tb:>7.2f}%"
+            f"{name:<12} {tb * 1e6:>13.1f} {tf * 1e6:>21.1f} {100 * float(np.median(pairs)):>7.2f}%"
             f" {env_part * 1e6:>15.1f} {ours * 1e6:>8.1f} {100 * ours / env_part:>8.2f}%"
         )
-        bare.close()
         full.close()
 
 

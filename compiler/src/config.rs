@@ -209,7 +209,7 @@ pub const REWARD_KEYS: &[KeySpec] = &[
     KeySpec::new("sigma", POS, "Standard deviation of those samples (σ).", "0.03"),
     KeySpec::new("epochs", ValueKind::Int { min: 1 }, "Training epochs of the reward model per cycle.", "200"),
     KeySpec::new("lr", float(0.0, false, 1.0, true), "Learning rate of the reward model.", "1e-3"),
-    KeySpec::new("form", ValueKind::Sym(&["state", "offset", "potential"]), "How the learned state reward R enters RL: `state` r = R(s′) (the paper); `offset` r = R(s′) − range, never positive, so an episode that ends on success is not cut short to farm reward; `potential` r = γ·R(s′) − R(s) (potential-based shaping).", "state"),
+    KeySpec::new("form", ValueKind::Sym(&["state", "offset", "potential"]), "How the learned state reward R enters RL: `state` r = R(s′) (the paper); `offset` r = R(s′) − range, never positive, so an episode that ends on success is not cut short to farm reward; `potential` r = γ·Φ(s′) − Φ(s) with Φ = R + range ≥ 0 (potential-based shaping, for episodes that end on success and on failure).", "state"),
     KeySpec::new("features", ValueKind::Sym(&["signals", "inputs"]), "What the reward model reads: the task's signals computed from the reward inputs (the same function of the state for every goal, so it generalises across goals), or the raw `inputs`.", "signals"),
 ];
 
@@ -228,7 +228,7 @@ pub const LEARN_KEYS: &[KeySpec] = &[
     KeySpec::new("n_steps", ValueKind::Int { min: 1 }, "Rollout length per update (A2C, PPO).", "5 (A2C), 2048 (PPO)"),
     KeySpec::new("ent_coef", NONNEG, "Entropy coefficient (A2C, PPO; SAC and TQC tune it automatically).", "0.0"),
     KeySpec::new("pga_lambda", float(0.0, true, 1.0, false), "PGA's penalty λ on robustness differences between specs.", "0.5"),
-    KeySpec::new("pga_bonus", NONNEG, "Weight β of the PGA bonus added to the reward at the end of an episode.", "1.0"),
+    KeySpec::new("pga_bonus", NONNEG, "Weight β of the PGA bonus β·max(0, PGA + nΔ) added to the reward at the end of an episode (n specs).", "1.0"),
     KeySpec::new("frontier", ValueKind::Frontier, "How the frontier is updated from the candidate rollouts each cycle.", "replace"),
     KeySpec::new("frontier_size", ValueKind::Int { min: 1 }, "Size of the frontier buffer |F|.", "demos.count"),
     KeySpec::new("candidate_size", ValueKind::Int { min: 1 }, "Rollouts collected per cycle |C|.", "frontier_size"),

@@ -143,7 +143,7 @@ pub enum RewardForm {
     State,
     /// r = R(s′) − range: never positive.
     Offset,
-    /// r = γ·R(s′) − R(s): potential-based shaping.
+    /// r = γ·Φ(s′) − Φ(s), Φ = R + range: potential-based shaping.
     Potential,
 }
 

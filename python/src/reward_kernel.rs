@@ -2,7 +2,7 @@
 //! environment's reward inputs x (e.g. achieved and desired goal) to R(x): the task's
 //! signals computed from x (when the model reads signals), then the model's forward pass
 //! (`stlc_runtime::reward`). The Python path did the same in three layers of numpy
-//! calls (≈ 80–90 µs per step for a 2 000-point GP; this is a few µs).
+//! calls (≈ 80–90 µs per step for a 2 000-point GP; this takes 2–10 µs).
 
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;

@@ -3,7 +3,7 @@
 //! AL-STL scores every environment step with the learned reward model. The models are
 //! fitted in Python (torch, gpytorch); what runs on every step is their forward pass,
 //! and from Python that pass costs more in call overhead and temporaries than in
-//! arithmetic (≈ 40–50 µs for a 2 000-point GP, next to panda-gym's ≈ 1 ms step). Here it is
+//! arithmetic (≈ 30–50 µs for a 2 000-point GP, next to panda-gym's ≈ 1 ms step). Here it is
 //! one loop over weights that stay laid out for it.
 //!
 //! Both models take the *feature* vector (what the model was fitted on) and return the
@@ -169,12 +169,53 @@ impl Mlp {
     }
 }
 
+/// eˣ for x ≤ 0, in straight-line arithmetic that the compiler vectorises (libm's `exp`
+/// is a call per value, and 2 000 of them were most of a GP prediction). Cody–Waite
+/// reduction x = k·ln 2 + r, |r| ≤ ln 2 / 2, then Taylor to r¹³ (truncation < 5·10⁻¹⁸
+/// relative); the relative error is a few ulp. Below −708, where eˣ is subnormal, it
+/// returns e⁻⁷⁰⁸ ≈ 3·10⁻³⁰⁸ instead, which no kernel weight can tell from 0.
+#[inline(always)]
+fn exp_nonpositive(x: f64) -> f64 {
+    const LN2_HI: f64 = 0.693_147_180_369_123_8;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    // 1.5·2⁵²: adding it rounds to an integer, which then sits in the low mantissa bits.
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    const C: [f64; 14] = [
+        1.0,
+        1.0,
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+        1.0 / 40_320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    let x = x.clamp(-708.0, 0.0);
+    let t = x * std::f64::consts::LOG2_E + SHIFT;
+    let k = t - SHIFT;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut p = C[13];
+    for c in C[..13].iter().rev() {
+        p = p * r + c;
+    }
+    // k ∈ [−1022, 0], so 2ᵏ is a normal number: its exponent field is k + 1023.
+    let ki = (t.to_bits() as i64).wrapping_sub(SHIFT.to_bits() as i64);
+    p * f64::from_bits(((ki + 1023) as u64) << 52)
+}
+
 /// The posterior mean of an exact GP with a scaled ARD RBF kernel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gp {
     dim: usize,
-    /// Training inputs, standardised and divided by the lengthscales, row-major (n × dim).
-    z: Vec<f64>,
+    /// Training inputs, standardised and divided by the lengthscales, column-major
+    /// (dim × n): each input's pass in `predict` runs over all points contiguously.
+    zt: Vec<f64>,
     z2: Vec<f64>,
     alpha: Vec<f64>,
     mean: Vec<f64>,
@@ -253,9 +294,14 @@ impl Gp {
             .zip(lengthscale)
             .map(|(s, l)| 1.0 / (s * l))
             .collect();
+        let n = alpha.len();
+        let zt = (0..dim)
+            .flat_map(|j| (0..n).map(move |i| (i, j)))
+            .map(|(i, j)| z[i * dim + j])
+            .collect();
         Ok(Gp {
             dim,
-            z,
+            zt,
             z2,
             alpha,
             mean,
@@ -285,12 +331,28 @@ impl Gp {
             .map(|((v, m), s)| (v - m) * s)
             .collect();
         let qq: f64 = q.iter().map(|v| v * v).sum();
-        let mut mu = 0.0;
-        for ((row, z2), a) in self.z.chunks_exact(self.dim).zip(&self.z2).zip(&self.alpha) {
-            let dot: f64 = row.iter().zip(&q).map(|(z, q)| z * q).sum();
-            // ‖q − z‖² expanded as the Python path computes it; max(·, 0) for rounding.
-            let d2 = (z2 - 2.0 * dot + qq).max(0.0);
-            mu += (-0.5 * d2).exp() * a;
+        // ‖q − zᵢ‖² = ‖zᵢ‖² + ‖q‖² − 2 q·zᵢ, as the Python path expands it.
+        let n = self.alpha.len();
+        let mut d2: Vec<f64> = self.z2.iter().map(|z2| z2 + qq).collect();
+        for (col, qj) in self.zt.chunks_exact(n).zip(&q) {
+            let c = -2.0 * qj;
+            for (d, z) in d2.iter_mut().zip(col) {
+                *d += c * z;
+            }
+        }
+        // Σ αᵢ exp(−½ d²ᵢ) in four lanes (a strict sequential sum would keep the loop,
+        // and with it the exponentials, scalar); max(·, 0) undoes rounding below 0.
+        let mut acc = [0.0f64; 4];
+        let mut dc = d2.chunks_exact(4);
+        let mut ac = self.alpha.chunks_exact(4);
+        for (d, a) in (&mut dc).zip(&mut ac) {
+            for ((s, d), a) in acc.iter_mut().zip(d).zip(a) {
+                *s += exp_nonpositive(-0.5 * d.max(0.0)) * a;
+            }
+        }
+        let mut mu = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        for (d, a) in dc.remainder().iter().zip(ac.remainder()) {
+            mu += exp_nonpositive(-0.5 * d.max(0.0)) * a;
         }
         (self.y_scale * (self.constant + self.outputscale * mu)).clamp(-self.range, self.range)
     }
@@ -443,6 +505,35 @@ mod tests {
             let got = g.predict(&x);
             prop_assert!((got - want).abs() <= 1e-9 * (1.0 + want.abs()), "{got} vs {want}");
         }
+    }
+
+    #[test]
+    fn exp_matches_libm() {
+        let mut worst = 0.0f64;
+        for i in 0..=200_000 {
+            let x = -745.0 * f64::from(i) / 200_000.0;
+            let want = x.exp();
+            let got = exp_nonpositive(x);
+            if x >= -708.0 {
+                worst = worst.max(((got - want) / want).abs());
+            } else {
+                assert!((0.0..=4e-308).contains(&got), "{x}: {got}");
+            }
+        }
+        for x in [
+            0.0,
+            -1e-300,
+            -1e-10,
+            -0.5,
+            -0.346_573_590_279_972_6,
+            -1.0,
+            -700.0,
+        ] {
+            let want = f64::exp(x);
+            worst = worst.max(((exp_nonpositive(x) - want) / want).abs());
+        }
+        assert!(worst < 1e-15, "worst relative error {worst}");
+        assert_eq!(exp_nonpositive(0.0), 1.0);
     }
 
     #[test]
