@@ -121,7 +121,8 @@ pub fn fields_read_by(
         .collect()
 }
 
-fn width(ty: Ty) -> usize {
+/// How many columns a value of type `ty` takes (its components; 1 for scalars and booleans).
+pub fn width(ty: Ty) -> usize {
     match ty {
         Ty::Vec(n) => n,
         _ => 1,

@@ -4,6 +4,8 @@
 //! (`stlc_runtime::reward`). The Python path did the same in three layers of numpy
 //! calls (≈ 80–90 µs per step for a 2 000-point GP; this takes 2–10 µs).
 
+use std::borrow::Cow;
+
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -51,15 +53,7 @@ fn features(task: Option<&PyTask>, inputs: Vec<(String, usize)>) -> PyResult<(us
             )));
         }
     }
-    let dim = t
-        .task
-        .signals
-        .iter()
-        .map(|s| match s.ty {
-            stlc_compiler::types::Ty::Vec(n) => n,
-            _ => 1,
-        })
-        .sum();
+    let dim = t.task.signals.iter().map(|s| bindings::width(s.ty)).sum();
     Ok((
         input_dim,
         Features::Signals {
@@ -94,10 +88,11 @@ impl PyRewardKernel {
         Ok(k)
     }
 
-    /// Features of B samples, row-major (B × feature_dim); `x` is B × input_dim.
-    fn featurize(&self, x: &[f64], rows: usize) -> PyResult<Vec<f64>> {
+    /// Features of B samples, row-major (B × feature_dim); `x` is B × input_dim. In
+    /// `Inputs` mode that is `x` itself, borrowed.
+    fn featurize<'a>(&self, x: &'a [f64], rows: usize) -> PyResult<Cow<'a, [f64]>> {
         let Features::Signals { task, fields, dim } = &self.features else {
-            return Ok(x.to_vec());
+            return Ok(Cow::Borrowed(x));
         };
         let d = self.input_dim;
         let cols: Vec<(String, bindings::Columns)> = fields
@@ -122,7 +117,7 @@ impl PyRewardKernel {
                 j += 1;
             }
         }
-        Ok(out)
+        Ok(Cow::Owned(out))
     }
 
     fn check_width(&self, width: usize) -> PyResult<()> {
@@ -230,8 +225,16 @@ impl PyRewardKernel {
     fn __call__(&self, x: PyReadonlyArray1<'_, f64>) -> PyResult<f64> {
         let x = x.as_array();
         self.check_width(x.len())?;
-        let v: Vec<f64> = x.iter().copied().collect();
-        let f = self.featurize(&v, 1)?;
+        // A strided view (a column slice of a 2-D array) is copied; a contiguous one is not.
+        let owned;
+        let v = match x.as_slice() {
+            Some(v) => v,
+            None => {
+                owned = x.to_vec();
+                &owned
+            }
+        };
+        let f = self.featurize(v, 1)?;
         self.model.predict(&f).map_err(value_err)
     }
 

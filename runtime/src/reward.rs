@@ -546,22 +546,10 @@ mod tests {
 
     #[test]
     fn bad_shapes_and_values_are_errors() {
-        assert!(Mlp::new(
-            2,
-            vec![(vec![0.0; 3], vec![0.0; 2])],
-            vec![0.0; 2],
-            0.0,
-            1.0
-        )
-        .is_err());
-        assert!(Mlp::new(
-            2,
-            vec![(vec![0.0; 4], vec![0.0; 2])],
-            vec![0.0; 3],
-            0.0,
-            1.0
-        )
-        .is_err());
+        let mlp = |d, layers, out_w| Mlp::new(d, layers, out_w, 0.0, 1.0);
+        // 2 inputs × 2 outputs need 4 weights, not 3; then 2 output weights, not 3.
+        assert!(mlp(2, vec![(vec![0.0; 3], vec![0.0; 2])], vec![0.0; 2]).is_err());
+        assert!(mlp(2, vec![(vec![0.0; 4], vec![0.0; 2])], vec![0.0; 3]).is_err());
         assert!(Mlp::new(1, vec![], vec![f32::NAN], 0.0, 1.0).is_err());
         assert!(Mlp::new(1, vec![], vec![1.0], 0.0, 0.0).is_err());
         let s = GpScalars {

@@ -97,7 +97,7 @@ def reward_settings(task: Any) -> EnvSettings:
     )
 
 
-def pga_bonus(lam: float, floor: float = 0.0) -> Any:
+def pga_bonus(lam: float, floor: float) -> Any:
     """The end-of-episode bonus: the PGA of the episode's normalised robustness
     (SignalRecorder puts it in info), counted from `floor` and never below 0.
 
