@@ -130,6 +130,8 @@ codes! {
         "A duration (`2.5s`, `200ms`) was compared with or added to a quantity that is not a time, or a time was mixed with a plain scalar where that has no meaning.";
     NoSamplePeriod = "E0051", Error, "environment has no sample period",
         "This environment advances in steps with no physical duration, so bounds must be written in samples.";
+    UndefinedConstant = "E0052", Error, "constant arithmetic with no value",
+        "A constant expression has no numeric value: `0/0`, `inf - inf`, `0 * inf` and `inf / inf` are undefined. Write the number you mean; `inf` and `-inf` on their own are fine.";
     // ---- configuration
     WrongType = "E0060", Error, "value of the wrong type",
         "A key received a value of the wrong kind, e.g. a string where a number is needed.";

@@ -70,8 +70,11 @@ impl Const {
 /// What a key accepts.
 #[derive(Debug, Clone, Copy)]
 pub enum ValueKind {
+    /// An integer in `[min, max]`: every count and size has a sane upper bound, so a
+    /// typo such as `net = [100000000]` is an error here, not an out-of-memory later.
     Int {
         min: i64,
+        max: i64,
     },
     Float {
         min: f64,
@@ -86,6 +89,7 @@ pub enum ValueKind {
     Sym(&'static [&'static str]),
     IntList {
         min: i64,
+        max: i64,
     },
     /// `replace`, `merge(min|max|mean)`, `naive_merge`.
     Frontier,
@@ -101,7 +105,7 @@ impl ValueKind {
     /// The allowed values, in words.
     pub fn describe(&self) -> String {
         match self {
-            ValueKind::Int { min } => format!("an integer >= {min}"),
+            ValueKind::Int { min, max } => format!("an integer in [{min}, {}]", big(*max)),
             ValueKind::Float {
                 min,
                 min_incl,
@@ -124,12 +128,29 @@ impl ValueKind {
             ValueKind::Str([]) => "a string".into(),
             ValueKind::Str(c) => one_of(c, true),
             ValueKind::Sym(c) => one_of(c, false),
-            ValueKind::IntList { min } => format!("a list of integers >= {min}"),
+            ValueKind::IntList { min, max } => {
+                format!("a list of integers in [{min}, {}]", big(*max))
+            }
             ValueKind::Frontier => "`replace`, `merge(min|max|mean)` or `naive_merge`".into(),
             ValueKind::RewardModel => "`mlp[h1, h2, ...]` or `gp`".into(),
             ValueKind::DemoSource => "`expert`, `scripted` or `file(\"path.npz\")`".into(),
             ValueKind::ObsList => "a list of observations `[obs.a, obs.b]`".into(),
         }
+    }
+}
+
+/// A bound as a reader takes it in: `1e10` rather than `10000000000`.
+fn big(n: i64) -> String {
+    let mut m = n;
+    let mut zeros = 0;
+    while m >= 10 && m % 10 == 0 {
+        m /= 10;
+        zeros += 1;
+    }
+    if zeros >= 6 {
+        format!("{m}e{zeros}")
+    } else {
+        n.to_string()
     }
 }
 
@@ -189,25 +210,40 @@ const fn float(min: f64, min_incl: bool, max: f64, max_incl: bool) -> ValueKind 
     }
 }
 
+const fn int(min: i64, max: i64) -> ValueKind {
+    ValueKind::Int { min, max }
+}
+
+/// Largest hidden layer of a network (policy, value or reward model).
+pub const MAX_WIDTH: i64 = 16_384;
+/// Most hidden layers of a reward MLP.
+pub const MAX_LAYERS: usize = 16;
+/// Seeds go to NumPy, whose generators take 32-bit seeds.
+const MAX_SEED: i64 = u32::MAX as i64;
+/// Environment steps of one run or expert: far beyond any budget in the paper (10⁷).
+const MAX_STEPS: i64 = 10_000_000_000;
+/// Counts of episodes, demonstrations and buffer entries the learner keeps in memory.
+const MAX_EPISODES: i64 = 100_000;
+
 const POS: ValueKind = float(0.0, false, f64::INFINITY, false);
 const NONNEG: ValueKind = float(0.0, true, f64::INFINITY, false);
 
 pub const DEMOS_KEYS: &[KeySpec] = &[
     KeySpec::new("source", ValueKind::DemoSource, "Where demonstrations come from: an RL `expert` trained on the environment's dense reward, a `scripted` controller, or a recorded `file(\"demos.npz\")` (relative to the task file).", "expert"),
-    KeySpec::new("count", ValueKind::Int { min: 1 }, "Number of demonstrations.", "5"),
-    KeySpec::new("successful", ValueKind::Int { min: 0 }, "How many of the generated demonstrations succeed (the rest are deliberately suboptimal, as in the paper).", "count"),
-    KeySpec::new("expert_steps", ValueKind::Int { min: 1 }, "Training steps of the RL expert.", "100000"),
-    KeySpec::new("seed", ValueKind::Int { min: 0 }, "Seed for generating demonstrations.", "0"),
-    KeySpec::new("path", ValueKind::Str(&[]), "Where the demonstration set is stored, relative to the task file's folder: `stlc demos` writes it, `stlc run` reads it (and generates it first when it is missing). With `source = file(\"x.npz\")` that file is the set, and `path` is not given.", "demos/<task name>.npz"),
+    KeySpec::new("count", int(1, MAX_EPISODES), "Number of demonstrations.", "5"),
+    KeySpec::new("successful", int(0, MAX_EPISODES), "How many of the generated demonstrations succeed (the rest are deliberately suboptimal, as in the paper).", "count"),
+    KeySpec::new("expert_steps", int(1, MAX_STEPS), "Training steps of the RL expert.", "100000"),
+    KeySpec::new("seed", int(0, MAX_SEED), "Seed for generating demonstrations.", "0"),
+    KeySpec::new("path", ValueKind::Str(&[]), "Where the demonstration set is stored, relative to the task file's folder: `stlc demos` writes it, `stlc run` reads it (and generates it first when it is missing). With `source = file(\"x.npz\")` that file is the set, and `path` is not given.", "demos/<task file name>.npz"),
 ];
 
 pub const REWARD_KEYS: &[KeySpec] = &[
     KeySpec::new("model", ValueKind::RewardModel, "Reward model: an MLP with the given hidden sizes, or an exact Gaussian process (ScaleKernel(RBF)).", "mlp[200, 200]"),
     KeySpec::new("range", POS, "The inferred rewards are scaled into [-range, range] (the paper's Δ_R).", "1.0"),
     KeySpec::new("inputs", ValueKind::ObsList, "Observations the reward model reads; goal environments default to achieved and desired goal (so HER can score relabelled goals), others to the observations the signals read.", "derived"),
-    KeySpec::new("samples", ValueKind::Int { min: 0 }, "Gaussian samples drawn around each demonstrated state (k).", "20"),
+    KeySpec::new("samples", int(0, 10_000), "Gaussian samples drawn around each demonstrated state (k).", "20"),
     KeySpec::new("sigma", POS, "Standard deviation of those samples (σ).", "0.03"),
-    KeySpec::new("epochs", ValueKind::Int { min: 1 }, "Training epochs of the reward model per cycle.", "200"),
+    KeySpec::new("epochs", int(1, 1_000_000), "Training epochs of the reward model per cycle.", "200"),
     KeySpec::new("lr", float(0.0, false, 1.0, true), "Learning rate of the reward model.", "1e-3"),
     KeySpec::new("form", ValueKind::Sym(&["state", "offset", "potential"]), "How the learned state reward R enters RL: `state` r = R(s′) (the paper); `offset` r = R(s′) − range, never positive, so an episode that ends on success is not cut short to farm reward; `potential` r = γ·Φ(s′) − Φ(s) with Φ = R + range ≥ 0 (potential-based shaping, for episodes that end on success and on failure).", "state"),
     KeySpec::new("features", ValueKind::Sym(&["signals", "inputs"]), "What the reward model reads: the task's signals computed from the reward inputs (the same function of the state for every goal, so it generalises across goals), or the raw `inputs`.", "signals"),
@@ -216,31 +252,31 @@ pub const REWARD_KEYS: &[KeySpec] = &[
 pub const LEARN_KEYS: &[KeySpec] = &[
     KeySpec::new("algo", ValueKind::Sym(&["tqc", "sac", "a2c", "ppo"]), "The RL algorithm.", "required"),
     KeySpec::new("her", ValueKind::Bool, "Hindsight experience replay (goal environments, off-policy algorithms).", "false"),
-    KeySpec::new("timesteps", ValueKind::Int { min: 1 }, "Total environment steps, split evenly across the cycles.", "required"),
-    KeySpec::new("cycles", ValueKind::Int { min: 1 }, "AL-STL cycles (reward refit, training, frontier update).", "5"),
-    KeySpec::new("net", ValueKind::IntList { min: 1 }, "Hidden layer sizes of the policy and value networks.", "[256, 256]"),
+    KeySpec::new("timesteps", int(1, MAX_STEPS), "Total environment steps, split evenly across the cycles.", "required"),
+    KeySpec::new("cycles", int(1, MAX_STEPS), "AL-STL cycles (reward refit, training, frontier update).", "5"),
+    KeySpec::new("net", ValueKind::IntList { min: 1, max: MAX_WIDTH }, "Hidden layer sizes of the policy and value networks.", "[256, 256]"),
     KeySpec::new("lr", float(0.0, false, 1.0, true), "Learning rate.", "3e-4"),
     KeySpec::new("gamma", float(0.0, false, 1.0, true), "Discount factor γ.", "0.99"),
-    KeySpec::new("learning_starts", ValueKind::Int { min: 0 }, "Steps collected before off-policy training starts.", "100"),
-    KeySpec::new("batch", ValueKind::Int { min: 1 }, "Minibatch size.", "256"),
+    KeySpec::new("learning_starts", int(0, MAX_STEPS), "Steps collected before off-policy training starts.", "100"),
+    KeySpec::new("batch", int(1, 1_000_000), "Minibatch size.", "256"),
     KeySpec::new("tau", float(0.0, false, 1.0, true), "Polyak averaging coefficient τ of the target networks.", "0.005"),
-    KeySpec::new("replay_size", ValueKind::Int { min: 1 }, "Replay buffer capacity (off-policy algorithms).", "1000000"),
-    KeySpec::new("n_steps", ValueKind::Int { min: 1 }, "Rollout length per update (A2C, PPO).", "5 (A2C), 2048 (PPO)"),
+    KeySpec::new("replay_size", int(1, 100_000_000), "Replay buffer capacity (off-policy algorithms).", "1000000"),
+    KeySpec::new("n_steps", int(1, 1_000_000), "Rollout length per update (A2C, PPO).", "5 (A2C), 2048 (PPO)"),
     KeySpec::new("ent_coef", NONNEG, "Entropy coefficient (A2C, PPO; SAC and TQC tune it automatically).", "0.0"),
     KeySpec::new("pga_lambda", float(0.0, true, 1.0, false), "PGA's penalty λ on robustness differences between specs.", "0.5"),
     KeySpec::new("pga_bonus", NONNEG, "Weight β of the PGA bonus β·max(0, PGA + nΔ) added to the reward at the end of an episode (n specs).", "1.0"),
     KeySpec::new("frontier", ValueKind::Frontier, "How the frontier is updated from the candidate rollouts each cycle.", "replace"),
-    KeySpec::new("frontier_size", ValueKind::Int { min: 1 }, "Size of the frontier buffer |F|.", "demos.count"),
-    KeySpec::new("candidate_size", ValueKind::Int { min: 1 }, "Rollouts collected per cycle |C|.", "frontier_size"),
+    KeySpec::new("frontier_size", int(1, MAX_EPISODES), "Size of the frontier buffer |F|.", "demos.count"),
+    KeySpec::new("candidate_size", int(1, MAX_EPISODES), "Rollouts collected per cycle |C|.", "frontier_size"),
     KeySpec::new("delta", POS, "Each spec's robustness is normalised into [-delta, delta] (Δ).", "1.0"),
     KeySpec::new("normalize", ValueKind::Sym(&["tanh", "linear"]), "Robustness normalisation: delta·tanh(ρ/scale), or piecewise-linear clipping at ±scale.", "tanh"),
     KeySpec::new("tolerance", NONNEG, "Robustness differences at most this large add no edge to a performance graph (ε).", "1e-3 · delta"),
     KeySpec::new("convergence", NONNEG, "Stop when the frontier and candidate statistics differ by less than this (η); 0 never stops early.", "0"),
     KeySpec::new("normalize_obs", ValueKind::Bool, "Normalise observations (VecNormalize).", "true"),
     KeySpec::new("normalize_reward", ValueKind::Bool, "Normalise rewards (VecNormalize).", "true"),
-    KeySpec::new("seed", ValueKind::Int { min: 0 }, "Training seed.", "0"),
-    KeySpec::new("eval_episodes", ValueKind::Int { min: 1 }, "Evaluation episodes per seed.", "20"),
-    KeySpec::new("eval_seeds", ValueKind::IntList { min: 0 }, "Evaluation seeds.", "[0, 1, 2, 3, 4]"),
+    KeySpec::new("seed", int(0, MAX_SEED), "Training seed.", "0"),
+    KeySpec::new("eval_episodes", int(1, MAX_EPISODES), "Evaluation episodes per seed.", "20"),
+    KeySpec::new("eval_seeds", ValueKind::IntList { min: 0, max: MAX_SEED }, "Evaluation seeds.", "[0, 1, 2, 3, 4]"),
 ];
 
 pub const SPEC_ATTRS: &[KeySpec] = &[KeySpec::new(
@@ -442,7 +478,7 @@ fn out_of_range(spec: &KeySpec, n: f64, span: Span, what: &str) -> Diagnostic {
 }
 
 fn validate(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) -> bool {
-    let int_ok = |n: f64, min: i64, sink: &mut Sink| -> bool {
+    let int_ok = |n: f64, min: i64, max: i64, sink: &mut Sink| -> bool {
         if n.fract() != 0.0 || n.is_infinite() {
             sink.push(
                 Diagnostic::error(
@@ -456,7 +492,7 @@ fn validate(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) 
                 .with_label("not an integer"),
             );
             false
-        } else if n < min as f64 || n > 9.007_199_254_740_992e15 {
+        } else if n < min as f64 || n > max as f64 {
             sink.push(out_of_range(spec, n, span, what));
             false
         } else {
@@ -464,7 +500,7 @@ fn validate(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) 
         }
     };
     match (spec.kind, v) {
-        (ValueKind::Int { min }, Const::Num(n)) => int_ok(*n, min, sink),
+        (ValueKind::Int { min, max }, Const::Num(n)) => int_ok(*n, min, max, sink),
         (
             ValueKind::Float {
                 min,
@@ -506,8 +542,8 @@ fn validate(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) 
             );
             false
         }
-        (ValueKind::IntList { min }, Const::List(items)) => items.iter().all(|i| match i {
-            Const::Num(n) => int_ok(*n, min, sink),
+        (ValueKind::IntList { min, max }, Const::List(items)) => items.iter().all(|i| match i {
+            Const::Num(n) => int_ok(*n, min, max, sink),
             other => {
                 sink.push(wrong_type(spec, other, span, what));
                 false
@@ -621,15 +657,16 @@ fn reward_model_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut
         Const::Sym(s) if s == "gp" => true,
         Const::Index(f, sizes) if f == "mlp" => {
             let ok = !sizes.is_empty()
-                && sizes.iter().all(
-                    |s| matches!(s, Const::Num(n) if *n >= 1.0 && n.fract() == 0.0 && *n <= 1e6),
-                );
+                && sizes.len() <= MAX_LAYERS
+                && sizes.iter().all(|s| {
+                    matches!(s, Const::Num(n) if *n >= 1.0 && n.fract() == 0.0 && *n <= MAX_WIDTH as f64)
+                });
             if !ok {
                 sink.push(
                     Diagnostic::error(
                         Code::OutOfRange,
                         span,
-                        "MLP layer sizes must be positive integers",
+                        format!("an MLP has 1 to {MAX_LAYERS} layers of 1 to {MAX_WIDTH} units"),
                     )
                     .with_label("e.g. `mlp[200, 200]`"),
                 );

@@ -110,7 +110,7 @@ static FAMILIES: [EnvFamily; 3] = [
         options: &[
             KeySpec::new("robots", ValueKind::Str(&["Panda"]), "The robot; the built-in schema covers the Panda arm.", "\"Panda\""),
             KeySpec::new("controller", ValueKind::Str(&["OSC_POSE", "OSC_POSITION"]), "Arm controller: OSC_POSE (6-D delta pose) or OSC_POSITION (3-D delta position); the gripper adds one action.", "\"OSC_POSE\""),
-            KeySpec::new("horizon", ValueKind::Int { min: 1 }, "Episode length in steps.", "1000"),
+            KeySpec::new("horizon", ValueKind::Int { min: 1, max: 1_000_000 }, "Episode length in steps.", "1000"),
             KeySpec::new("control_freq", ValueKind::Float { min: 0.0, min_incl: false, max: 500.0, max_incl: true }, "Control frequency in Hz; the sample period is 1/control_freq.", "20"),
             KeySpec::new("use_latch", ValueKind::Bool, "Door only: the handle must be turned before the door opens; adds `handle_qpos`.", "true"),
             KeySpec::new("reward_shaping", ValueKind::Bool, "Use robosuite's dense shaped reward (for RL experts) instead of the sparse one.", "false"),
@@ -124,7 +124,7 @@ static FAMILIES: [EnvFamily; 3] = [
         options: &[
             KeySpec::new("reward_type", ValueKind::Str(&["sparse", "dense"]), "The environment's own reward: sparse (-1 until success) or dense (-distance).", "\"sparse\""),
             KeySpec::new("control_type", ValueKind::Str(&["ee", "joints"]), "Actions move the end effector (ee) or the 7 joints.", "\"ee\""),
-            KeySpec::new("max_episode_steps", ValueKind::Int { min: 1 }, "Steps before truncation.", "50"),
+            KeySpec::new("max_episode_steps", ValueKind::Int { min: 1, max: 1_000_000 }, "Steps before truncation.", "50"),
         ],
         build: panda_gym,
     },
@@ -135,7 +135,7 @@ static FAMILIES: [EnvFamily; 3] = [
         options: &[
             KeySpec::new("map", ValueKind::Str(&["4x4", "8x8"]), "The built-in lake map.", "\"4x4\" (\"8x8\" for FrozenLake8x8-v1)"),
             KeySpec::new("is_slippery", ValueKind::Bool, "Stochastic moves; the paper uses the deterministic lake.", "false"),
-            KeySpec::new("max_episode_steps", ValueKind::Int { min: 1 }, "Steps before truncation.", "100 (200 for FrozenLake8x8-v1)"),
+            KeySpec::new("max_episode_steps", ValueKind::Int { min: 1, max: 1_000_000 }, "Steps before truncation.", "100 (200 for FrozenLake8x8-v1)"),
         ],
         build: frozen_lake,
     },

@@ -3,22 +3,62 @@
 use std::path::Path;
 
 use serde_json::json;
-use stlc_compiler::{check_path, compile_formula, ir, render, show, tracefile, SourceFile};
+use stlc_compiler::{
+    check_path, compile_formula, ir, render, show, tracefile, types::Ty, SourceFile,
+};
+
+use crate::console::{err, errln, outln};
 use stlc_runtime::{evaluate, normalize, Trace};
 
 const EXIT_ERRORS: u8 = 1;
 const EXIT_USAGE: u8 = 2;
 
-/// JSON has no infinities: they are written as the strings "inf" / "-inf".
-fn num(v: f64) -> serde_json::Value {
-    if v.is_finite() {
-        json!(v)
-    } else if v.is_nan() {
-        json!("nan")
-    } else if v > 0.0 {
-        json!("inf")
-    } else {
-        json!("-inf")
+use show::num_json as num;
+
+/// Why `stlc eval` stopped: its exit code, a one-line message and, for a formula or task
+/// that does not check, the diagnostics. With `--format json` it is printed as JSON on
+/// stdout (`{"error": ..., "diagnostics": [...]}`), otherwise as text on stderr.
+struct Failure {
+    code: u8,
+    message: String,
+    diagnostics: Option<Box<(SourceFile, Vec<stlc_compiler::Diagnostic>)>>,
+}
+
+impl Failure {
+    fn usage(message: impl Into<String>) -> Failure {
+        Failure {
+            code: EXIT_USAGE,
+            message: message.into(),
+            diagnostics: None,
+        }
+    }
+
+    fn errors(message: impl Into<String>) -> Failure {
+        Failure {
+            code: EXIT_ERRORS,
+            message: message.into(),
+            diagnostics: None,
+        }
+    }
+
+    fn report(self, as_json: bool) -> u8 {
+        if as_json {
+            let diagnostics: Vec<_> = self
+                .diagnostics
+                .iter()
+                .flat_map(|b| b.1.iter().map(|d| render::diagnostic_json(&b.0, d)))
+                .collect();
+            outln!(
+                "{}",
+                json!({ "error": self.message, "diagnostics": diagnostics })
+            );
+        } else {
+            if let Some(b) = &self.diagnostics {
+                err!("{}", render::render_plain(&b.0, &b.1));
+            }
+            errln!("error: {}", self.message);
+        }
+        self.code
     }
 }
 
@@ -30,55 +70,71 @@ pub fn run(
     dt: Option<f64>,
     as_json: bool,
 ) -> u8 {
-    let data = match tracefile::read(trace_path) {
-        Ok(d) => d,
-        Err(e @ tracefile::TraceFileError::Io(..)) => {
-            eprintln!("error: {e}");
-            return EXIT_USAGE;
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            return EXIT_ERRORS;
-        }
-    };
+    match evaluate_trace(task, formula, trace_path, all, dt, as_json) {
+        Ok(()) => 0,
+        Err(f) => f.report(as_json),
+    }
+}
+
+fn evaluate_trace(
+    task: Option<&Path>,
+    formula: Option<&str>,
+    trace_path: &Path,
+    all: bool,
+    dt: Option<f64>,
+    as_json: bool,
+) -> Result<(), Failure> {
     if let Some(dt) = dt {
         if !(dt.is_finite() && dt > 0.0) {
-            eprintln!("error: --dt must be a positive number of seconds, found {dt}");
-            return EXIT_USAGE;
+            return Err(Failure::usage(format!(
+                "--dt must be a positive number of seconds, found {dt}"
+            )));
         }
     }
+    let data = match tracefile::read(trace_path) {
+        Ok(d) => d,
+        Err(e @ tracefile::TraceFileError::Io(..)) => return Err(Failure::usage(e.to_string())),
+        Err(e) => return Err(Failure::errors(e.to_string())),
+    };
     let (program, specs) = match (task, formula) {
         (_, Some(f)) => {
             let signals = data.signals();
             match compile_formula(f, &signals, dt) {
                 Ok(adhoc) => (ir::lower_formula(&adhoc, true), None),
                 Err(diags) => {
-                    let file = SourceFile::new("<formula>", f);
-                    eprint!("{}", render::render_plain(&file, &diags));
-                    return EXIT_ERRORS;
+                    return Err(Failure {
+                        code: EXIT_ERRORS,
+                        message: "the formula does not check".into(),
+                        diagnostics: Some(Box::new((SourceFile::new("<formula>", f), diags))),
+                    })
                 }
             }
         }
         (Some(path), None) => {
-            let (file, out) = match check_path(path) {
-                Ok(r) => r,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return EXIT_USAGE;
-                }
-            };
+            let (file, out) = check_path(path).map_err(|e| Failure::usage(e.to_string()))?;
             let Some(task) = out.task else {
-                eprint!("{}", render::render_plain(&file, &out.diagnostics));
-                eprintln!("{}: does not check", file.name);
-                return EXIT_ERRORS;
+                return Err(Failure {
+                    code: EXIT_ERRORS,
+                    message: format!("{}: does not check", file.name),
+                    diagnostics: Some(Box::new((file, out.diagnostics))),
+                });
             };
             (ir::lower_task(&task, true), Some(task))
         }
-        (None, None) => {
-            eprintln!("error: give a task file or --formula");
-            return EXIT_USAGE;
-        }
+        (None, None) => return Err(Failure::usage("give a task file or --formula")),
     };
+    if let Some(task) = &specs {
+        // Only the signals the specs read must be in the trace, each with its declared
+        // shape (a wider vector is an error, never truncated).
+        let declared: Vec<(String, Ty)> = task
+            .signals
+            .iter()
+            .filter(|s| program.inputs.iter().any(|i| i.signal == s.name))
+            .map(|s| (s.name.clone(), s.ty))
+            .collect();
+        data.check_shapes(&declared)
+            .map_err(|m| Failure::errors(format!("{}: {m}", trace_path.display())))?;
+    }
     let len = data.columns.first().map_or(0, |c| c.values.len());
     let trace = if program.inputs.is_empty() {
         Ok(Trace::empty_columns(len))
@@ -87,14 +143,13 @@ pub fn run(
     };
     let trace = match trace {
         Ok(t) if t.is_empty() => {
-            eprintln!("error: `{}` has no samples", trace_path.display());
-            return EXIT_ERRORS;
+            return Err(Failure::errors(format!(
+                "`{}` has no samples",
+                trace_path.display()
+            )))
         }
         Ok(t) => t,
-        Err(e) => {
-            eprintln!("error: {}: {e}", trace_path.display());
-            return EXIT_ERRORS;
-        }
+        Err(e) => return Err(Failure::errors(format!("{}: {e}", trace_path.display()))),
     };
     let signals = evaluate(&program, &trace);
     match specs {
@@ -106,13 +161,13 @@ pub fn run(
                 if all {
                     doc["signal"] = s.iter().map(|v| num(*v)).collect();
                 }
-                println!("{doc}");
+                outln!("{doc}");
             } else if all {
                 for (t, v) in s.iter().enumerate() {
-                    println!("{t}\t{}", show::num(*v));
+                    outln!("{t}\t{}", show::num(*v));
                 }
             } else {
-                println!("{}", show::num(s[0]));
+                outln!("{}", show::num(s[0]));
             }
         }
         Some(task) => {
@@ -141,28 +196,28 @@ pub fn run(
                         o
                     })
                     .collect();
-                println!(
+                outln!(
                     "{}",
                     json!({ "task": task.name, "samples": trace.len(), "specs": specs })
                 );
             } else {
                 let width = rows.iter().map(|r| r.0.len()).max().unwrap_or(4).max(4);
-                println!(
+                outln!(
                     "{:width$}  {:>14}  {:>14}",
                     "spec",
                     "robustness",
                     format!("normalised ±{}", task.learn.delta)
                 );
                 for (name, raw, norm, s) in &rows {
-                    println!("{name:width$}  {:>14}  {:>14.6}", show::num(*raw), norm);
+                    outln!("{name:width$}  {:>14}  {:>14.6}", show::num(*raw), norm);
                     if all {
                         for (t, v) in s.iter().enumerate() {
-                            println!("  {t}\t{}", show::num(*v));
+                            outln!("  {t}\t{}", show::num(*v));
                         }
                     }
                 }
             }
         }
     }
-    0
+    Ok(())
 }

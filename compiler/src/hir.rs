@@ -125,7 +125,7 @@ pub struct DemosConfig {
     pub expert_steps: u64,
     pub seed: u64,
     /// Where the demonstration set is stored: `demos.path`, the file of
-    /// `source = file(...)`, or `demos/<task name>.npz`. Resolved against the task file's
+    /// `source = file(...)`, or `demos/<task file name>.npz` (the task's name when it has no file). Resolved against the task file's
     /// folder (and absolute) when the task has one; as written otherwise.
     pub path: std::path::PathBuf,
 }

@@ -12,6 +12,8 @@ use std::ffi::{OsStr, OsString};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
+use crate::console::errln;
+
 pub const EXIT_USAGE: u8 = 2;
 
 /// How to install what is missing.
@@ -142,7 +144,7 @@ pub fn hand_over(command: &str, args: &[OsString]) -> u8 {
     let py = match find_python().and_then(|py| probe(&py).map(|()| py)) {
         Ok(py) => py,
         Err(e) => {
-            eprintln!("error: {e}\n  = help: {FIX}");
+            errln!("error: {e}\n  = help: {FIX}");
             return EXIT_USAGE;
         }
     };
@@ -157,7 +159,7 @@ pub fn hand_over(command: &str, args: &[OsString]) -> u8 {
     {
         use std::os::unix::process::CommandExt;
         let e = cmd.exec();
-        eprintln!(
+        errln!(
             "error: cannot run the Python interpreter {}: {e}\n  = help: {FIX}",
             py.how
         );
@@ -168,7 +170,7 @@ pub fn hand_over(command: &str, args: &[OsString]) -> u8 {
         match cmd.status() {
             Ok(s) => s.code().map_or(1, |c| u8::try_from(c).unwrap_or(1)),
             Err(e) => {
-                eprintln!(
+                errln!(
                     "error: cannot run the Python interpreter {}: {e}\n  = help: {FIX}",
                     py.how
                 );

@@ -24,7 +24,7 @@ pub mod types;
 
 use std::path::Path;
 
-pub use check::{check_source, check_source_with, CheckOutput};
+pub use check::{check_file_source, check_source, check_source_with, CheckOutput};
 pub use codes::Code;
 pub use diagnostic::{Diagnostic, Label, Severity};
 pub use formula::{compile_formula, AdHocFormula};
@@ -75,7 +75,7 @@ pub fn check_path_with(
     overrides: &Overrides,
 ) -> Result<(SourceFile, CheckOutput), LoadError> {
     let file = load(path)?;
-    let out = check_source_with(&file.text, Some(task_dir(path)), overrides);
+    let out = check_file_source(&file.text, path, overrides);
     Ok((file, out))
 }
 

@@ -9,11 +9,15 @@ use codespan_reporting::term::termcolor::{ColorChoice, StandardStream};
 use serde_json::json;
 
 use stlc_compiler::{
-    check_path_with, codes::Code, envs, render, show, CheckOutput, Overrides, Severity, SourceFile,
+    check_path_with, check_source_with, codes::Code, envs, render, show, CheckOutput, Overrides,
+    Severity, SourceFile,
 };
 
+mod console;
 mod eval;
 mod launch;
+
+use console::{errln, out, outln};
 
 #[derive(Parser)]
 #[command(
@@ -57,6 +61,7 @@ enum DemoSourceArg {
 enum Command {
     /// Check task files and report every mistake.
     Check {
+        /// Task files; `-` reads one from stdin.
         #[arg(required = true)]
         files: Vec<PathBuf>,
         #[arg(long, value_enum, default_value_t = Format::Human)]
@@ -144,7 +149,7 @@ enum Command {
     /// Checks the task (with the --set overrides) like `stlc check`; when it checks, runs
     /// `python -m stlc.learn demos` with the arguments exactly as given (the interpreter
     /// is found as for `stlc run`). The set is written to `demos.path` (default
-    /// demos/<task name>.npz next to the task file) unless --out says otherwise.
+    /// demos/<task file name>.npz next to the task file) unless --out says otherwise.
     #[command(after_help = "Further flags are passed to `python -m stlc.learn demos` unchanged.")]
     Demos {
         /// The task file.
@@ -198,7 +203,13 @@ const EXIT_USAGE: u8 = 2;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    ExitCode::from(match cli.command {
+    let code = run(cli);
+    console::flush_out();
+    ExitCode::from(code)
+}
+
+fn run(cli: Cli) -> u8 {
+    match cli.command {
         Command::Check {
             files,
             format,
@@ -234,7 +245,7 @@ fn main() -> ExitCode {
         Command::Explain { code } => explain(code.as_deref()),
         Command::Lsp { stdio: _ } => stlc_compiler::lsp::run_stdio(),
         Command::Fmt { files, check } => fmt(&files, check),
-    })
+    }
 }
 
 fn color_choice(color: Color) -> ColorChoice {
@@ -275,6 +286,22 @@ fn error_summary(file: &SourceFile, e: usize, w: usize) -> String {
     )
 }
 
+/// A task file named on the command line, or `-` for stdin (relative paths inside it
+/// then resolve against the working directory).
+fn read_and_check(path: &Path, overrides: &Overrides) -> Result<(SourceFile, CheckOutput), String> {
+    if path.as_os_str() != "-" {
+        return check_path_with(path, overrides).map_err(|e| e.to_string());
+    }
+    let mut bytes = Vec::new();
+    std::io::Read::read_to_end(&mut std::io::stdin(), &mut bytes)
+        .map_err(|e| format!("cannot read stdin: {e}"))?;
+    let text =
+        String::from_utf8(bytes).map_err(|_| "cannot read stdin: not UTF-8 text".to_string())?;
+    let file = SourceFile::new("<stdin>", text);
+    let out = check_source_with(&file.text, Some(Path::new(".")), overrides);
+    Ok((file, out))
+}
+
 fn check(
     files: &[PathBuf],
     format: Format,
@@ -283,14 +310,20 @@ fn check(
     overrides: &Overrides,
 ) -> u8 {
     let mut stderr = StandardStream::stderr(color_choice(color));
-    let mut all = Vec::new();
-    let (mut errors, mut warnings, mut io_failed) = (0usize, 0usize, false);
+    let (mut errors, mut warnings) = (0usize, 0usize);
+    let mut io_errors = Vec::new();
+    // JSON is streamed one diagnostic at a time: a file with 100 000 warnings must not
+    // hold them all as JSON values at once.
+    let mut first = true;
+    if format == Format::Json {
+        out!("{{\n  \"diagnostics\": [");
+    }
     for path in files {
-        let (file, out) = match check_path_with(path, overrides) {
+        let (file, out) = match read_and_check(path, overrides) {
             Ok(r) => r,
             Err(e) => {
-                eprintln!("error: {e}");
-                io_failed = true;
+                errln!("error: {e}");
+                io_errors.push(json!({ "file": path.display().to_string(), "message": e }));
                 continue;
             }
         };
@@ -307,26 +340,31 @@ fn check(
                     } else {
                         String::new()
                     };
-                    println!("{}: ok{extra}", file.name);
+                    outln!("{}: ok{extra}", file.name);
                     if let (Some(Emit::Ir), Some(task)) = (emit, &out.task) {
-                        print!("{}", stlc_compiler::ir::lower_task(task, true));
+                        out!("{}", stlc_compiler::ir::lower_task(task, true));
                     }
                 } else {
-                    eprintln!("{}", error_summary(&file, e, w));
+                    errln!("{}", error_summary(&file, e, w));
                 }
             }
-            Format::Json => all.extend(
-                out.diagnostics
-                    .iter()
-                    .map(|d| render::diagnostic_json(sources, d)),
-            ),
+            Format::Json => {
+                for d in &out.diagnostics {
+                    let sep = if first { "" } else { "," };
+                    first = false;
+                    out!("{sep}\n    {}", render::diagnostic_json(sources, d));
+                }
+            }
         }
     }
     if format == Format::Json {
-        let doc = json!({ "diagnostics": all, "errors": errors, "warnings": warnings });
-        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        let tail = if first { "]" } else { "\n  ]" };
+        outln!(
+            "{tail},\n  \"errors\": {errors},\n  \"warnings\": {warnings},\n  \"io_errors\": {}\n}}",
+            serde_json::Value::from(io_errors.clone())
+        );
     }
-    if io_failed {
+    if !io_errors.is_empty() {
         EXIT_USAGE
     } else if errors > 0 {
         EXIT_ERRORS
@@ -347,7 +385,7 @@ fn plural(n: usize) -> &'static str {
 /// `run` and `demos` do before anything else). Err: the exit code for an unreadable file.
 fn check_and_report(path: &Path, overrides: &Overrides) -> Result<(SourceFile, CheckOutput), u8> {
     let (file, out) = check_path_with(path, overrides).map_err(|e| {
-        eprintln!("error: {e}");
+        errln!("error: {e}");
         EXIT_USAGE
     })?;
     let mut stderr = StandardStream::stderr(color_choice(Color::Auto));
@@ -362,12 +400,12 @@ fn show_task(path: &Path, format: Format, overrides: &Overrides) -> u8 {
         Err(code) => return code,
     };
     let Some(task) = out.task else {
-        eprintln!("{}: does not check; fix the errors above", file.name);
+        errln!("{}: does not check; fix the errors above", file.name);
         return EXIT_ERRORS;
     };
     match format {
-        Format::Human => print!("{}", show::text(&task)),
-        Format::Json => println!(
+        Format::Human => out!("{}", show::text(&task)),
+        Format::Json => outln!(
             "{}",
             serde_json::to_string_pretty(&show::json(&task)).unwrap_or_default()
         ),
@@ -387,11 +425,11 @@ fn learn(command: &str, task: &Path) -> u8 {
     };
     let (e, w) = tally(&out);
     if e > 0 || out.task.is_none() {
-        eprintln!("{}", error_summary(&file, e, w));
+        errln!("{}", error_summary(&file, e, w));
         return EXIT_ERRORS;
     }
     if w > 0 {
-        eprintln!("{}: ok ({w} warning{})", file.name, plural(w));
+        errln!("{}: ok ({w} warning{})", file.name, plural(w));
     }
     launch::hand_over(command, &args)
 }
@@ -400,18 +438,18 @@ fn explain(code: Option<&str>) -> u8 {
     match code {
         None => {
             for c in Code::ALL {
-                println!("{c}  {}", c.title());
+                outln!("{c}  {}", c.title());
             }
             EXIT_CLEAN
         }
         Some("envs") => {
             for f in envs::families() {
-                println!("{}: {}", f.kind, f.doc);
+                outln!("{}: {}", f.kind, f.doc);
                 for id in f.ids {
-                    println!("  \"{id}\"");
+                    outln!("  \"{id}\"");
                 }
                 for o in f.options {
-                    println!(
+                    outln!(
                         "    option {} = {} (default {}): {}",
                         o.name,
                         o.kind.describe(),
@@ -424,11 +462,11 @@ fn explain(code: Option<&str>) -> u8 {
         }
         Some(s) => match Code::parse(s) {
             Some(c) => {
-                println!("{c}: {}\n\n{}", c.title(), c.explanation());
+                outln!("{c}: {}\n\n{}", c.title(), c.explanation());
                 EXIT_CLEAN
             }
             None => {
-                eprintln!("error: no diagnostic code `{s}`; `stlc explain` lists them");
+                errln!("error: no diagnostic code `{s}`; `stlc explain` lists them");
                 EXIT_USAGE
             }
         },
@@ -446,24 +484,24 @@ fn fmt(files: &[PathBuf], check: bool) -> u8 {
         if path.as_os_str() == "-" {
             let mut src = String::new();
             if let Err(e) = std::io::Read::read_to_string(&mut std::io::stdin(), &mut src) {
-                eprintln!("error: cannot read stdin: {e}");
+                errln!("error: cannot read stdin: {e}");
                 worst(EXIT_USAGE);
                 continue;
             }
             match format_source(&src) {
                 Ok(out) => {
                     if check && out != src {
-                        eprintln!("<stdin>: would be reformatted");
+                        errln!("<stdin>: would be reformatted");
                         worst(EXIT_ERRORS);
                     } else if !check {
-                        print!("{out}");
+                        out!("{out}");
                     }
                 }
                 Err(e) => {
                     if !check {
-                        print!("{src}");
+                        out!("{src}");
                     }
-                    eprintln!("<stdin>: {e}");
+                    errln!("<stdin>: {e}");
                     worst(EXIT_ERRORS);
                 }
             }
@@ -472,7 +510,7 @@ fn fmt(files: &[PathBuf], check: bool) -> u8 {
         let file = match stlc_compiler::load(path) {
             Ok(f) => f,
             Err(e) => {
-                eprintln!("error: {e}");
+                errln!("error: {e}");
                 worst(EXIT_USAGE);
                 continue;
             }
@@ -480,7 +518,7 @@ fn fmt(files: &[PathBuf], check: bool) -> u8 {
         let out = match format_source(&file.text) {
             Ok(out) => out,
             Err(e) => {
-                eprintln!("{}: {e}", file.name);
+                errln!("{}: {e}", file.name);
                 worst(EXIT_ERRORS);
                 continue;
             }
@@ -489,14 +527,14 @@ fn fmt(files: &[PathBuf], check: bool) -> u8 {
             continue;
         }
         if check {
-            eprintln!("{}: would be reformatted", file.name);
+            errln!("{}: would be reformatted", file.name);
             worst(EXIT_ERRORS);
             continue;
         }
         match write_atomically(path, &out) {
-            Ok(()) => println!("{}: formatted", file.name),
+            Ok(()) => outln!("{}: formatted", file.name),
             Err(e) => {
-                eprintln!("error: cannot write `{}`: {e}", file.name);
+                errln!("error: cannot write `{}`: {e}", file.name);
                 worst(EXIT_USAGE);
             }
         }
@@ -504,15 +542,38 @@ fn fmt(files: &[PathBuf], check: bool) -> u8 {
     code
 }
 
-/// Writes `text` to a temporary file next to `path`, then renames it over `path`, so a
-/// crash leaves the old or the new file, never half of one. Keeps the permissions.
+/// Writes a formatted file back without surprising the user's file system:
+///
+/// - a symlink is followed: its target is rewritten and the link stays a link;
+/// - a read-only file is refused (`stlc fmt` is not a reason to override permissions);
+/// - a file with other hard links is rewritten in place, so every name keeps seeing the
+///   same, formatted file;
+/// - otherwise the text goes to a temporary file next to the target, which is renamed
+///   over it, so a crash leaves the old or the new file, never half of one. The
+///   permissions are kept.
 fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
-    use std::io::Write;
-    let dir = match path.parent() {
+    use std::io::{Error, ErrorKind, Write};
+    let target = std::fs::canonicalize(path)?;
+    let meta = std::fs::metadata(&target)?;
+    if meta.permissions().readonly() {
+        return Err(Error::new(
+            ErrorKind::PermissionDenied,
+            "the file is read-only; make it writable to format it",
+        ));
+    }
+    if hard_links(&meta) > 1 {
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .truncate(true)
+            .open(&target)?;
+        f.write_all(text.as_bytes())?;
+        return f.sync_all();
+    }
+    let dir = match target.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let name = path
+    let name = target
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
@@ -521,13 +582,21 @@ fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(text.as_bytes())?;
         f.sync_all()?;
-        if let Ok(meta) = std::fs::metadata(path) {
-            std::fs::set_permissions(&tmp, meta.permissions())?;
-        }
-        std::fs::rename(&tmp, path)
+        std::fs::set_permissions(&tmp, meta.permissions())?;
+        std::fs::rename(&tmp, &target)
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+#[cfg(unix)]
+fn hard_links(meta: &std::fs::Metadata) -> u64 {
+    std::os::unix::fs::MetadataExt::nlink(meta)
+}
+
+#[cfg(not(unix))]
+fn hard_links(_: &std::fs::Metadata) -> u64 {
+    1
 }

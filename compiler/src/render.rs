@@ -54,25 +54,91 @@ impl<'a> From<&'a SourceFile> for Sources<'a> {
     }
 }
 
-fn to_codespan(d: &Diagnostic, sources: &Sources<'_>) -> cs::Diagnostic<usize> {
-    let at = |s: stlc_grammar::Span| {
-        let (id, _, range) = sources.locate(s);
-        (id, range)
+/// Source lines longer than this many characters are not echoed whole: a generated
+/// file with one 600 KB line would otherwise print all of it for every label.
+pub const MAX_LINE_CHARS: usize = 240;
+/// Characters of context shown on each side of a label on such a line.
+const EXCERPT_CONTEXT: usize = 40;
+
+/// Whether the line around `range` is too long to show whole, and if so an excerpt of
+/// it with a caret line under the label, for a note.
+fn long_line_excerpt(
+    file: &SourceFile,
+    range: std::ops::Range<usize>,
+    what: &str,
+) -> Option<String> {
+    let text = file.text.as_str();
+    let starts = file.line_starts();
+    let line = file.line_index(range.start);
+    let line_start = starts[line];
+    let line_end = starts
+        .get(line + 1)
+        .map_or(text.len(), |&e| e.saturating_sub(1))
+        .max(line_start);
+    let line_text = &text[line_start..line_end];
+    if line_text.len() <= MAX_LINE_CHARS || line_text.chars().count() <= MAX_LINE_CHARS {
+        return None;
+    }
+    let (lno, col) = file.line_col(range.start);
+    let before: Vec<char> = text[line_start..range.start].chars().collect();
+    let shown_before: String = before[before.len().saturating_sub(EXCERPT_CONTEXT)..]
+        .iter()
+        .collect();
+    let label_chars = text[range.start..range.end.min(line_end).max(range.start)]
+        .chars()
+        .count();
+    let marked: String = text[range.start..line_end]
+        .chars()
+        .take(label_chars.clamp(1, EXCERPT_CONTEXT) + EXCERPT_CONTEXT)
+        .collect();
+    let lead = if before.len() > EXCERPT_CONTEXT {
+        "…"
+    } else {
+        ""
     };
+    let tail = if range.start + marked.len() < line_end {
+        "…"
+    } else {
+        ""
+    };
+    let caret_at = lead.chars().count() + shown_before.chars().count();
+    Some(format!(
+        "{}:{lno}:{col}: {what} (a line of {} characters, shown in part)\n{lead}{shown_before}{marked}{tail}\n{}{}",
+        file.name,
+        line_text.chars().count(),
+        " ".repeat(caret_at),
+        "^".repeat(label_chars.clamp(1, EXCERPT_CONTEXT))
+    ))
+}
+
+fn to_codespan(d: &Diagnostic, sources: &Sources<'_>) -> cs::Diagnostic<usize> {
     let severity = match d.severity {
         Severity::Error => cs::Severity::Error,
         Severity::Warning => cs::Severity::Warning,
     };
-    let (id, range) = at(d.span);
-    let mut labels = vec![cs::Label::primary(id, range).with_message(&d.label)];
-    labels.extend(d.secondary.iter().map(|l| {
-        let (id, range) = at(l.span);
-        cs::Label::secondary(id, range).with_message(&l.message)
-    }));
-    let notes = d
-        .notes
-        .iter()
-        .map(|n| format!("note: {n}"))
+    // A label on an over-long line becomes a note with an excerpt instead.
+    let mut excerpts = Vec::new();
+    let mut label = |s: stlc_grammar::Span, message: &str, primary: bool| {
+        let (id, file, range) = sources.locate(s);
+        let what = if message.is_empty() { "here" } else { message };
+        match long_line_excerpt(file, range.clone(), what) {
+            Some(excerpt) => {
+                excerpts.push(excerpt);
+                None
+            }
+            None if primary => Some(cs::Label::primary(id, range).with_message(message)),
+            None => Some(cs::Label::secondary(id, range).with_message(message)),
+        }
+    };
+    let mut labels: Vec<_> = label(d.span, &d.label, true).into_iter().collect();
+    labels.extend(
+        d.secondary
+            .iter()
+            .filter_map(|l| label(l.span, &l.message, false)),
+    );
+    let notes = excerpts
+        .into_iter()
+        .chain(d.notes.iter().map(|n| format!("note: {n}")))
         .chain(d.hints.iter().map(|h| format!("help: {h}")))
         .collect();
     cs::Diagnostic::new(severity)

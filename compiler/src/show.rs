@@ -54,6 +54,20 @@ pub fn num(x: f64) -> String {
     }
 }
 
+/// A number in JSON output. JSON has no infinities, so every JSON the CLI writes spells
+/// them as the strings `"inf"` and `"-inf"` (an evaluation never yields NaN).
+pub fn num_json(x: f64) -> serde_json::Value {
+    if x.is_finite() {
+        serde_json::json!(x)
+    } else if x > 0.0 {
+        serde_json::json!("inf")
+    } else if x < 0.0 {
+        serde_json::json!("-inf")
+    } else {
+        serde_json::json!("nan")
+    }
+}
+
 /// Prints a term fully parenthesised where precedence could be misread.
 pub fn term(t: &Term, n: &Names<'_>) -> String {
     match t {
@@ -324,7 +338,7 @@ pub fn json(task: &Task) -> serde_json::Value {
             "name": spec.name,
             "source": spec.source,
             "formula": formula(&spec.formula, &n),
-            "scale": spec.scale,
+            "scale": num_json(spec.scale),
             "scale_inferred": spec.scale_inferred,
         })).collect::<Vec<_>>(),
         "demos": {

@@ -9,8 +9,14 @@ pub struct SourceFile {
 }
 
 impl SourceFile {
+    /// A lone `\r` (old Mac line endings) is turned into `\n`, so lines are numbered and
+    /// shown as an editor shows them; the byte offsets stay the same, so spans from
+    /// checking the original text still fit.
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> SourceFile {
-        let text = text.into();
+        let mut text = text.into();
+        if text.contains('\r') {
+            text = lone_cr_to_lf(&text);
+        }
         let line_starts = std::iter::once(0)
             .chain(text.match_indices('\n').map(|(i, _)| i + 1))
             .collect();
@@ -40,5 +46,31 @@ impl SourceFile {
 
     pub fn line_starts(&self) -> &[usize] {
         &self.line_starts
+    }
+}
+
+fn lone_cr_to_lf(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        if c == '\r' && chars.peek() != Some(&'\n') {
+            out.push('\n');
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lone_carriage_returns_are_line_breaks() {
+        let f = SourceFile::new("f", "a\rb\r\nc\nd");
+        assert_eq!(f.text, "a\nb\r\nc\nd");
+        assert_eq!(f.line_col(2), (2, 1));
+        assert_eq!(f.line_col(5), (3, 1));
     }
 }

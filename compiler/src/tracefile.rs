@@ -21,6 +21,8 @@ pub struct Column {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TraceData {
     pub columns: Vec<Column>,
+    /// `.npz` only: each array's name and shape, for messages about shapes.
+    pub arrays: Vec<(String, Vec<usize>)>,
 }
 
 #[derive(Debug)]
@@ -73,6 +75,75 @@ impl TraceData {
     }
 }
 
+impl TraceData {
+    /// Checks that every declared signal in `declared` is in the trace with its declared
+    /// shape: a scalar or boolean as one column (an `(N,)` array), a `vecK` as exactly the
+    /// columns `v[0]` … `v[K-1]` (an `(N, K)` array). A wider vector is an error, not
+    /// truncated; a signal with no columns at all is left to the caller ("missing").
+    pub fn check_shapes(&self, declared: &[(String, Ty)]) -> Result<(), String> {
+        for (name, ty) in declared {
+            let plain = self.columns.iter().any(|c| &c.name == name);
+            let mut comps: Vec<usize> = self
+                .columns
+                .iter()
+                .filter_map(|c| split_component(&c.name))
+                .filter(|(base, _)| base == name)
+                .map(|(_, i)| i)
+                .collect();
+            comps.sort_unstable();
+            if !plain && comps.is_empty() {
+                continue;
+            }
+            let expected = match ty {
+                Ty::Vec(k) => format!(
+                    "a {ty}: shape (N, {k}), columns `{name}[0]` … `{name}[{}]`",
+                    k.saturating_sub(1)
+                ),
+                _ => format!("a {ty}: shape (N,), one column `{name}`"),
+            };
+            let given = match self.arrays.iter().find(|(n, _)| n == name) {
+                Some((_, shape)) => format!(
+                    "the array `{name}` has shape ({})",
+                    shape
+                        .iter()
+                        .map(|d| d.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                        + if shape.len() == 1 { "," } else { "" }
+                ),
+                None if plain && !comps.is_empty() => {
+                    format!("the trace has both a column `{name}` and components `{name}[i]`")
+                }
+                None if plain => format!("the trace has one column `{name}`"),
+                None => format!(
+                    "the trace has {} component column{} ({})",
+                    comps.len(),
+                    if comps.len() == 1 { "" } else { "s" },
+                    comps
+                        .iter()
+                        .map(|i| format!("`{name}[{i}]`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            };
+            let fits = match ty {
+                Ty::Vec(k) => !plain && comps.iter().copied().eq(0..*k),
+                _ => {
+                    plain
+                        && comps.is_empty()
+                        && self.arrays.iter().all(|(n, s)| n != name || s.len() == 1)
+                }
+            };
+            if !fits {
+                return Err(format!(
+                    "signal `{name}`: {given}, but `{name}` is {expected}"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 fn split_component(name: &str) -> Option<(&str, usize)> {
     let open = name.find('[')?;
     let inner = name[open + 1..].strip_suffix(']')?;
@@ -95,6 +166,8 @@ pub fn read(path: &Path) -> Result<TraceData, TraceFileError> {
 
 /// CSV: a header row of names, then one row of numbers per sample.
 pub fn read_csv(text: &str) -> Result<TraceData, String> {
+    // Spreadsheet programs often start a UTF-8 CSV with a byte-order mark.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text
         .lines()
         .enumerate()
@@ -146,6 +219,7 @@ pub fn read_csv(text: &str) -> Result<TraceData, String> {
                 is_bool: false,
             })
             .collect(),
+        arrays: Vec::new(),
     })
 }
 
@@ -155,6 +229,7 @@ pub fn read_npz(bytes: &[u8]) -> Result<TraceData, String> {
     let mut archive = zip::ZipArchive::new(std::io::Cursor::new(bytes))
         .map_err(|e| format!("not an .npz archive: {e}"))?;
     let mut columns = Vec::new();
+    let mut arrays = Vec::new();
     for i in 0..archive.len() {
         let mut entry = archive
             .by_index(i)
@@ -169,6 +244,7 @@ pub fn read_npz(bytes: &[u8]) -> Result<TraceData, String> {
             .read_to_end(&mut data)
             .map_err(|e| format!("array `{name}`: {e}"))?;
         let array = parse_npy(&data).map_err(|e| format!("array `{name}`: {e}"))?;
+        arrays.push((name.clone(), array.shape.clone()));
         match array.shape.as_slice() {
             [_] => columns.push(Column {
                 name,
@@ -192,7 +268,7 @@ pub fn read_npz(bytes: &[u8]) -> Result<TraceData, String> {
             }
         }
     }
-    Ok(TraceData { columns })
+    Ok(TraceData { columns, arrays })
 }
 
 struct Npy {
@@ -239,7 +315,11 @@ fn parse_npy(b: &[u8]) -> Result<Npy, String> {
                 .map_err(|_| format!("bad shape `({shape_text})`"))
         })
         .collect::<Result<_, _>>()?;
-    let count: usize = shape.iter().product();
+    let too_big = || format!("shape ({shape_text}) is too large");
+    let count: usize = shape
+        .iter()
+        .try_fold(1usize, |a, &d| a.checked_mul(d))
+        .ok_or_else(too_big)?;
     let body = &b[start + header_len..];
     let (size, is_bool): (usize, bool) = match descr {
         "<f8" | "<i8" | "<u8" => (8, false),
@@ -253,13 +333,14 @@ fn parse_npy(b: &[u8]) -> Result<Npy, String> {
             ))
         }
     };
-    if body.len() < count * size {
+    let bytes = count.checked_mul(size).ok_or_else(too_big)?;
+    if body.len() < bytes {
         return Err(format!(
             "truncated data: {} bytes for {count} values",
             body.len()
         ));
     }
-    let mut data: Vec<f64> = body[..count * size]
+    let mut data: Vec<f64> = body[..bytes]
         .chunks_exact(size)
         .map(|c| match descr {
             "<f8" => f64::from_le_bytes(c.try_into().unwrap_or([0; 8])),
@@ -314,5 +395,83 @@ mod tests {
         assert_eq!(a.shape, vec![2, 2]);
         assert_eq!(a.data, vec![1.0, 2.0, 3.0, 4.0]);
         assert!(parse_npy(b"garbage").is_err());
+    }
+
+    mod never_panic {
+        use super::*;
+        use proptest::prelude::*;
+
+        fn npy_bytes() -> impl Strategy<Value = Vec<u8>> {
+            // A real magic and version, then a header and body of any bytes, or a
+            // well-formed header with an arbitrary shape and dtype over random data.
+            let raw = (
+                prop_oneof![Just(1u8), Just(2u8), any::<u8>()],
+                proptest::collection::vec(any::<u8>(), 0..300),
+            )
+                .prop_map(|(v, rest)| {
+                    let mut b = b"\x93NUMPY".to_vec();
+                    b.push(v);
+                    b.push(0);
+                    b.extend(rest);
+                    b
+                });
+            let shaped = (
+                prop_oneof![
+                    Just("<f8"),
+                    Just("<f4"),
+                    Just("|b1"),
+                    Just("<i8"),
+                    Just("|u1"),
+                    Just(">f8")
+                ],
+                proptest::collection::vec(
+                    prop_oneof![0usize..5, Just(usize::MAX), Just(1usize << 40)],
+                    0..4,
+                ),
+                any::<bool>(),
+                proptest::collection::vec(any::<u8>(), 0..200),
+            )
+                .prop_map(|(descr, shape, fortran, body)| {
+                    let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
+                    let header = format!(
+                        "{{'descr': '{descr}', 'fortran_order': {}, 'shape': ({}{}), }}",
+                        if fortran { "True" } else { "False" },
+                        dims.join(", "),
+                        if dims.len() == 1 { "," } else { "" }
+                    );
+                    let mut b = b"\x93NUMPY\x01\x00".to_vec();
+                    b.extend_from_slice(&(header.len() as u16).to_le_bytes());
+                    b.extend_from_slice(header.as_bytes());
+                    b.extend(body);
+                    b
+                });
+            prop_oneof![raw, shaped]
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(512))]
+
+            #[test]
+            fn csv(text in "(\\PC|[,\\[\\]#\r\n\u{feff}]){0,200}") {
+                if let Ok(t) = read_csv(&text) {
+                    let n = t.columns.first().map_or(0, |c| c.values.len());
+                    prop_assert!(t.columns.iter().all(|c| c.values.len() == n));
+                    let _ = t.signals();
+                    let _ = t.check_shapes(&[("x".into(), Ty::Vec(3)), ("v".into(), Ty::Scalar)]);
+                }
+            }
+
+            #[test]
+            fn npy(b in npy_bytes()) {
+                if let Ok(a) = parse_npy(&b) {
+                    prop_assert_eq!(a.data.len(), a.shape.iter().product::<usize>());
+                }
+            }
+
+            #[test]
+            fn npz(b in proptest::collection::vec(any::<u8>(), 0..400)) {
+                let _ = read_npz(&b);
+            }
+        }
     }
 }

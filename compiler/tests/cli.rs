@@ -352,7 +352,7 @@ fn bad_overrides_point_into_the_override() {
         "                ^^^^",
     );
     assert!(
-        err.contains("expects an integer >= 1, found a name"),
+        err.contains("expects an integer in [1, 1e10], found a name"),
         "{err}"
     );
     bad_override("learn.gamma=1.5", "E0061", "1:13", "            ^^^");

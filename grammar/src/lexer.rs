@@ -12,8 +12,11 @@ use crate::span::Span;
 
 /// A token. Tokens that carry text borrow it from the source.
 #[derive(Logos, Debug, Clone, Copy, PartialEq, Eq)]
-#[logos(skip r"[ \t\r\n\f]+")]
-#[logos(skip(r"//[^\n]*", allow_greedy = true))]
+// U+FEFF is the byte-order mark some editors put at the start of a UTF-8 file: it is
+// invisible, so it counts as whitespace. A comment ends at `\r` as well as `\n`, so a
+// file with old Mac (CR-only) line endings does not become one long comment.
+#[logos(skip r"[ \t\r\n\f\u{FEFF}]+")]
+#[logos(skip(r"//[^\r\n]*", allow_greedy = true))]
 pub enum Tok<'src> {
     // ---- declarations
     #[token("task")]
@@ -125,7 +128,7 @@ pub enum Tok<'src> {
     /// `horizon = 500 control_freq = 20` unambiguous without commas.
     #[regex(r"[0-9]+(\.[0-9]+)?([eE][+-]?[0-9]+)?(s|ms)")]
     Duration(&'src str),
-    #[regex(r#""[^"\n]*""#)]
+    #[regex(r#""[^"\r\n]*""#)]
     Str(&'src str),
 
     /// Something the lexer could not read; the reason is in the side list.
@@ -169,7 +172,7 @@ pub fn lex(src: &str) -> (Vec<Spanned<'_>>, Vec<LexError>) {
                 // its contents do not lex as a stream of bogus tokens.
                 let end = if kind == LexErrorKind::UnterminatedString {
                     let line_end = src[range.start..]
-                        .find('\n')
+                        .find(['\r', '\n'])
                         .map_or(src.len(), |i| range.start + i);
                     lexer.bump(line_end.saturating_sub(range.end));
                     line_end

@@ -2,6 +2,7 @@
 //! over reused buffers. Constants and inputs are never materialised unless a kernel
 //! needs a buffer.
 
+use crate::arith;
 use crate::kernels::{self, Agg, MaxAgg, MinAgg};
 use crate::program::{InputKind, NodeId, Op, Program};
 use crate::trace::{first_non_finite, Trace, TraceError};
@@ -365,26 +366,34 @@ impl Evaluator {
             }
             Op::Neg(a) => self.map1(src(*a), n, |x| -x),
             Op::Abs(a) => self.map1(src(*a), n, f64::abs),
-            Op::Add(a, b) => {
-                self.map2(src(*a), src(*b), self.pending(vals, [*a, *b]), n, |x, y| {
-                    x + y
-                })
-            }
-            Op::Sub(a, b) => {
-                self.map2(src(*a), src(*b), self.pending(vals, [*a, *b]), n, |x, y| {
-                    x - y
-                })
-            }
-            Op::Mul(a, b) => {
-                self.map2(src(*a), src(*b), self.pending(vals, [*a, *b]), n, |x, y| {
-                    x * y
-                })
-            }
-            Op::Div(a, b) => {
-                self.map2(src(*a), src(*b), self.pending(vals, [*a, *b]), n, |x, y| {
-                    x / y
-                })
-            }
+            Op::Add(a, b) => self.map2(
+                src(*a),
+                src(*b),
+                self.pending(vals, [*a, *b]),
+                n,
+                arith::add,
+            ),
+            Op::Sub(a, b) => self.map2(
+                src(*a),
+                src(*b),
+                self.pending(vals, [*a, *b]),
+                n,
+                arith::sub,
+            ),
+            Op::Mul(a, b) => self.map2(
+                src(*a),
+                src(*b),
+                self.pending(vals, [*a, *b]),
+                n,
+                arith::mul,
+            ),
+            Op::Div(a, b) => self.map2(
+                src(*a),
+                src(*b),
+                self.pending(vals, [*a, *b]),
+                n,
+                arith::div,
+            ),
             Op::Min(args) => self.fold::<MinAgg>(args, &src, n),
             Op::Max(args) => self.fold::<MaxAgg>(args, &src, n),
             Op::Norm(args) | Op::Dot(args, _) => {
@@ -566,10 +575,10 @@ impl Evaluator {
         }
         use kernels::{FnSource, Side};
         match (sa, sb) {
-            (Side::Slice(x), Side::Scalar(c)) => run!(FnSource(|i| x[i] - c, n)),
-            (Side::Scalar(c), Side::Slice(x)) => run!(FnSource(|i| c - x[i], n)),
-            (Side::Slice(x), Side::Slice(y)) => run!(FnSource(|i| x[i] - y[i], n)),
-            (Side::Scalar(c), Side::Scalar(d)) => run!(FnSource(|_| c - d, n)),
+            (Side::Slice(x), Side::Scalar(c)) => run!(FnSource(|i| arith::sub(x[i], c), n)),
+            (Side::Scalar(c), Side::Slice(x)) => run!(FnSource(|i| arith::sub(c, x[i]), n)),
+            (Side::Slice(x), Side::Slice(y)) => run!(FnSource(|i| arith::sub(x[i], y[i]), n)),
+            (Side::Scalar(c), Side::Scalar(d)) => run!(FnSource(|_| arith::sub(c, d), n)),
         }
         Val::Buf(out)
     }

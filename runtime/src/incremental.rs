@@ -14,6 +14,7 @@
 //! a few times keep running aggregates over the part of the child that has settled, so
 //! `eventually φ` costs O(1) per sample instead of O(t).
 
+use crate::arith;
 use crate::eval::bool_value;
 use crate::kernels::{self, Agg, MaxAgg, MinAgg};
 use crate::program::{NodeId, Op, Program};
@@ -258,10 +259,10 @@ impl Incremental {
                 let (x, y) = (&left[*a as usize], &left[*b as usize]);
                 for t in d..end {
                     out[t] = match op {
-                        Op::Add(..) => x[t] + y[t],
-                        Op::Sub(..) => x[t] - y[t],
-                        Op::Mul(..) => x[t] * y[t],
-                        _ => x[t] / y[t],
+                        Op::Add(..) => arith::add(x[t], y[t]),
+                        Op::Sub(..) => arith::sub(x[t], y[t]),
+                        Op::Mul(..) => arith::mul(x[t], y[t]),
+                        _ => arith::div(x[t], y[t]),
                     };
                 }
                 d

@@ -3,7 +3,10 @@
 //!
 //! Inputs never contain NaN (the evaluators reject them, and what a kernel computes from
 //! a not-yet-checked NaN of a deferred trace is discarded), so `min`/`max` are plain
-//! comparisons; ±∞ are ordinary values.
+//! comparisons; ±∞ are ordinary values (and differences of them go through
+//! [`crate::arith`], so none becomes NaN).
+
+use crate::arith;
 
 /// Where a kernel reads its input: a buffer, or a pointwise expression over buffers
 /// (so `G[0,100](x > 0.1)` reads `x` and subtracts on the fly instead of writing
@@ -326,7 +329,7 @@ impl Diff<'_> {
             (Side::Slice(x), Side::Slice(y)) => {
                 let (x, y) = (&x[start..end], &y[start..end]);
                 for ((o, &u), &v) in dst.iter_mut().zip(x).zip(y) {
-                    *o = u - v;
+                    *o = arith::sub(u, v);
                 }
                 if self.check[0] {
                     ok &= finite(x);
@@ -338,7 +341,7 @@ impl Diff<'_> {
             (Side::Slice(x), Side::Scalar(c)) => {
                 let x = &x[start..end];
                 for (o, &u) in dst.iter_mut().zip(x) {
-                    *o = u - c;
+                    *o = arith::sub(u, c);
                 }
                 if self.check[0] {
                     ok &= finite(x);
@@ -347,13 +350,13 @@ impl Diff<'_> {
             (Side::Scalar(c), Side::Slice(y)) => {
                 let y = &y[start..end];
                 for (o, &v) in dst.iter_mut().zip(y) {
-                    *o = c - v;
+                    *o = arith::sub(c, v);
                 }
                 if self.check[1] {
                     ok &= finite(y);
                 }
             }
-            (Side::Scalar(c), Side::Scalar(d)) => dst.fill(c - d),
+            (Side::Scalar(c), Side::Scalar(d)) => dst.fill(arith::sub(c, d)),
         }
         ok
     }

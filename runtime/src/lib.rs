@@ -12,6 +12,7 @@
 // would hide the window arithmetic that the comments explain.
 #![allow(clippy::needless_range_loop)]
 
+pub mod arith;
 pub mod eval;
 pub mod incremental;
 pub mod kernels;

@@ -40,7 +40,7 @@ pub fn dot_rows(a: &[&[f64]], b: &[&[f64]], range: std::ops::Range<usize>, out: 
             for i in range {
                 let u = SVector::<f64, $k>::from_fn(|j, _| a[j][i]);
                 let v = SVector::<f64, $k>::from_fn(|j, _| b[j][i]);
-                out[i] = u.dot(&v);
+                out[i] = crate::arith::defined(u.dot(&v));
             }
         };
     }
@@ -59,7 +59,7 @@ pub fn dot_rows(a: &[&[f64]], b: &[&[f64]], range: std::ops::Range<usize>, out: 
                     u[j] = a[j][i];
                     v[j] = b[j][i];
                 }
-                out[i] = u.dot(&v);
+                out[i] = crate::arith::defined(u.dot(&v));
             }
         }
     }

@@ -18,7 +18,9 @@ use crate::suggest;
 
 pub struct BlockChecker<'a> {
     pub sink: &'a mut Sink,
-    pub task_name: &'a str,
+    /// The default demonstration file is `demos/<demos_stem>.npz`: the task file's name
+    /// without `.task` when the task came from a file, else the task's name.
+    pub demos_stem: &'a str,
     pub base_dir: Option<&'a Path>,
     pub env: Option<&'a EnvSchema>,
     pub signals: &'a [Signal],
@@ -135,7 +137,7 @@ impl BlockChecker<'_> {
                         "`path` in the `demos` block is empty",
                     )
                     .with_label("expected a file name")
-                    .with_hint(format!("e.g. `path = \"demos/{}.npz\"`", self.task_name)),
+                    .with_hint(format!("e.g. `path = \"demos/{}.npz\"`", self.demos_stem)),
                 );
             }
             if let (Some(file), Some(src)) = (recorded, s.get("source")) {
@@ -152,7 +154,7 @@ impl BlockChecker<'_> {
                 );
             }
         }
-        let default = format!("demos/{}.npz", self.task_name);
+        let default = format!("demos/{}.npz", self.demos_stem);
         let path = self.resolve(recorded.or(written).unwrap_or(&default));
         let ok = !self.sink.has_errors() || errors_before;
         ok.then_some(DemosConfig {

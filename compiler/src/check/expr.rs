@@ -699,6 +699,35 @@ impl Scope<'_> {
                 let Some(ty) = self.arith_type(arith, (tya, a), (tyb, b), span) else {
                     return Checked::Error;
                 };
+                // Constant arithmetic must have a value: the runtime would read `0/0` as 0
+                // (see stlc_runtime::arith), which is never what was meant.
+                if let (Some(x), Some(y)) = (const_value(&ta), const_value(&tb)) {
+                    let raw = match arith {
+                        ArithOp::Add => x + y,
+                        ArithOp::Sub => x - y,
+                        ArithOp::Mul => x * y,
+                        ArithOp::Div => x / y,
+                    };
+                    if raw.is_nan() {
+                        self.sink.push(
+                            Diagnostic::error(
+                                Code::UndefinedConstant,
+                                span,
+                                format!(
+                                    "`{} {} {}` has no value",
+                                    crate::show::num(x),
+                                    op.symbol(),
+                                    crate::show::num(y)
+                                ),
+                            )
+                            .with_label("undefined (not a number)")
+                            .with_note(
+                                "`0/0`, `inf - inf`, `0 * inf` and `inf / inf` are undefined",
+                            ),
+                        );
+                        return Checked::Error;
+                    }
+                }
                 Checked::Term(Term::Arith(arith, Box::new(ta), Box::new(tb)), ty)
             }
         }
@@ -987,6 +1016,32 @@ fn fmt_secs(x: f64) -> String {
 
 /// An expression of plain numbers (`50`, `-1`, `2 * 25`): mixes with times as a count
 /// of samples.
+/// The value of a constant term (numbers, `inf`, and arithmetic, `abs`, `min`, `max` of
+/// them), with IEEE semantics; `None` when it reads a signal.
+fn const_value(t: &Term) -> Option<f64> {
+    match t {
+        Term::Const(c) => Some(*c),
+        Term::Neg(a) => const_value(a).map(|v| -v),
+        Term::Abs(a) => const_value(a).map(f64::abs),
+        Term::Arith(op, a, b) => {
+            let (x, y) = (const_value(a)?, const_value(b)?);
+            Some(match op {
+                ArithOp::Add => x + y,
+                ArithOp::Sub => x - y,
+                ArithOp::Mul => x * y,
+                ArithOp::Div => x / y,
+            })
+        }
+        Term::Min(v) => v
+            .iter()
+            .try_fold(f64::INFINITY, |m, t| Some(m.min(const_value(t)?))),
+        Term::Max(v) => v
+            .iter()
+            .try_fold(f64::NEG_INFINITY, |m, t| Some(m.max(const_value(t)?))),
+        _ => None,
+    }
+}
+
 fn is_constant(e: &Expr) -> bool {
     match &e.kind {
         ExprKind::Number(_) | ExprKind::Inf => true,

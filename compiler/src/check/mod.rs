@@ -44,6 +44,27 @@ pub fn check_source(src: &str, base_dir: Option<&Path>) -> CheckOutput {
 /// [`check_source`] with `block.key=value` overrides applied to the file before checking
 /// (see [`crate::overrides`]); diagnostics about them point into `out.overrides`.
 pub fn check_source_with(src: &str, base_dir: Option<&Path>, overrides: &Overrides) -> CheckOutput {
+    check_source_in(src, base_dir, None, overrides)
+}
+
+/// [`check_source_with`] for the text of the file at `path`: relative paths resolve
+/// against its folder, and the default demonstration file is named after the file
+/// (`tasks/door.task` → `tasks/demos/door.npz`), so two task files that declare the same
+/// task name never share one demonstration set.
+pub fn check_file_source(src: &str, path: &Path, overrides: &Overrides) -> CheckOutput {
+    let stem = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .filter(|s| !s.is_empty());
+    check_source_in(src, Some(crate::task_dir(path)), stem, overrides)
+}
+
+fn check_source_in(
+    src: &str,
+    base_dir: Option<&Path>,
+    file_stem: Option<&str>,
+    overrides: &Overrides,
+) -> CheckOutput {
     let mut sink = Sink::default();
     let mut parsed = g::parse_file(src);
     let had_syntax_errors = !parsed.errors.is_empty();
@@ -82,7 +103,7 @@ pub fn check_source_with(src: &str, base_dir: Option<&Path>, overrides: &Overrid
             .with_hint("put each task in its own file"),
         );
     }
-    let task = TaskChecker::new(src, base_dir, &mut sink).task(&tasks[0]);
+    let task = TaskChecker::new(src, base_dir, file_stem, &mut sink).task(&tasks[0]);
     let task = if sink.has_errors() || had_syntax_errors {
         None
     } else {
@@ -98,6 +119,7 @@ pub fn check_source_with(src: &str, base_dir: Option<&Path>, overrides: &Overrid
 struct TaskChecker<'a> {
     src: &'a str,
     base_dir: Option<&'a Path>,
+    file_stem: Option<&'a str>,
     sink: &'a mut Sink,
 }
 
@@ -111,10 +133,16 @@ struct Decls<'t> {
 }
 
 impl<'a> TaskChecker<'a> {
-    fn new(src: &'a str, base_dir: Option<&'a Path>, sink: &'a mut Sink) -> Self {
+    fn new(
+        src: &'a str,
+        base_dir: Option<&'a Path>,
+        file_stem: Option<&'a str>,
+        sink: &'a mut Sink,
+    ) -> Self {
         TaskChecker {
             src,
             base_dir,
+            file_stem,
             sink,
         }
     }
@@ -226,7 +254,7 @@ impl<'a> TaskChecker<'a> {
         let learn_block = decls.blocks.get("learn").copied();
         let mut cfg = blocks::BlockChecker {
             sink: self.sink,
-            task_name: &t.name.name,
+            demos_stem: self.file_stem.unwrap_or(&t.name.name),
             base_dir: self.base_dir,
             env: env.as_ref().map(|e| &e.schema),
             signals: &signals,

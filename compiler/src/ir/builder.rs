@@ -19,7 +19,7 @@
 use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
 
-use stlc_runtime::{Input, NodeId, Op, Program, Root, Window};
+use stlc_runtime::{arith, Input, NodeId, Op, Program, Root, Window};
 
 /// Hash/Eq on ops with constants compared by bits (so `0.0` and `-0.0` stay apart).
 #[derive(Clone)]
@@ -226,22 +226,22 @@ impl Builder {
     }
 
     pub fn add(&mut self, a: NodeId, b: NodeId) -> NodeId {
-        self.arith(a, b, |x, y| x + y, Op::Add)
+        self.arith(a, b, arith::add, Op::Add)
     }
 
     pub fn sub(&mut self, a: NodeId, b: NodeId) -> NodeId {
         if self.optimize && self.as_const(b) == Some(0.0) && self.as_const(a).is_none() {
             return a;
         }
-        self.arith(a, b, |x, y| x - y, Op::Sub)
+        self.arith(a, b, arith::sub, Op::Sub)
     }
 
     pub fn mul(&mut self, a: NodeId, b: NodeId) -> NodeId {
-        self.arith(a, b, |x, y| x * y, Op::Mul)
+        self.arith(a, b, arith::mul, Op::Mul)
     }
 
     pub fn div(&mut self, a: NodeId, b: NodeId) -> NodeId {
-        self.arith(a, b, |x, y| x / y, Op::Div)
+        self.arith(a, b, arith::div, Op::Div)
     }
 
     pub fn abs(&mut self, a: NodeId) -> NodeId {
