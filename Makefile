@@ -76,6 +76,7 @@ bench:
 bench-robustness: develop
 	$(PY) benches/robustness.py
 
-# Needs nightly and cargo-fuzz; not part of CI.
+# Needs nightly and cargo-fuzz; not part of CI. A minute per target.
+FUZZ_TARGETS ?= check formula trace
 fuzz:
-	cd compiler && cargo +nightly fuzz run check -- -max_total_time=60
+	cd compiler && for t in $(FUZZ_TARGETS); do cargo +nightly fuzz run $$t -- -max_total_time=60 || exit 1; done
