@@ -654,6 +654,36 @@ pub fn prefix_robustness(program: &Program, trace: &Trace<'_>) -> Vec<Vec<f64>> 
     out
 }
 
+/// Why [`Monitor::push`] / [`Monitor::push_many`] refused a sample.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MonitorError {
+    /// The sample itself is bad (column count, lengths, NaN or ±∞).
+    Trace(TraceError),
+    /// [`Monitor::finish`] closed the trace after `samples` samples.
+    Finished { samples: usize },
+}
+
+impl From<TraceError> for MonitorError {
+    fn from(e: TraceError) -> Self {
+        MonitorError::Trace(e)
+    }
+}
+
+impl std::fmt::Display for MonitorError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MonitorError::Trace(e) => e.fmt(f),
+            MonitorError::Finished { samples } => write!(
+                f,
+                "the monitor is finished: finish() closed its trace after {samples} samples \
+                 and its verdicts are final; start a new monitor for a new trace"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for MonitorError {}
+
 /// An online monitor. Samples arrive with [`Monitor::push`] / [`Monitor::push_many`];
 /// the robustness at time t is *final* once every sample it depends on has arrived, i.e.
 /// after sample t + H for a formula with future horizon H (0 for past-time formulas,
@@ -719,17 +749,39 @@ impl Monitor {
     }
 
     /// One sample: a value per input, in the program's input order.
-    pub fn push(&mut self, sample: &[f64]) -> Result<(), TraceError> {
+    pub fn push(&mut self, sample: &[f64]) -> Result<(), MonitorError> {
+        if sample.is_empty() && self.inc.program().inputs.is_empty() {
+            // Specs that read no signal: the sample has no columns to count rows by.
+            if self.finished {
+                return Err(MonitorError::Finished {
+                    samples: self.len(),
+                });
+            }
+            self.inc.extend_empty(1);
+            self.forget_settled();
+            return Ok(());
+        }
         let cols: Vec<&[f64]> = sample.iter().map(std::slice::from_ref).collect();
         self.push_many(&cols)
     }
 
-    /// A chunk of samples: one slice per input, all of the same length.
-    pub fn push_many(&mut self, chunk: &[&[f64]]) -> Result<(), TraceError> {
-        self.finished = false;
+    /// A chunk of samples: one slice per input, all of the same length. After
+    /// [`Monitor::finish`] the trace is closed and every push is
+    /// [`MonitorError::Finished`]: values reported as final would otherwise change.
+    pub fn push_many(&mut self, chunk: &[&[f64]]) -> Result<(), MonitorError> {
+        if self.finished {
+            return Err(MonitorError::Finished {
+                samples: self.len(),
+            });
+        }
         self.inc.extend(chunk)?;
         self.forget_settled();
         Ok(())
+    }
+
+    /// Whether [`Monitor::finish`] closed the trace.
+    pub fn is_finished(&self) -> bool {
+        self.finished
     }
 
     /// Memory stays bounded for formulas with bounded horizons: samples older than the
@@ -779,6 +831,10 @@ impl Monitor {
     }
 
     /// The final values of root `r` that were not returned before.
+    ///
+    /// `reported ≤ settled` holds because the settled prefix only grows (a finished
+    /// monitor takes no more samples); the `min` keeps a broken invariant an empty
+    /// answer rather than an out-of-bounds slice.
     pub fn verdicts(&mut self, r: usize) -> Vec<f64> {
         let upto = self.settled(r);
         if upto > self.reported[r] {
@@ -786,8 +842,11 @@ impl Monitor {
         }
         let node = self.inc.program().roots[r].node;
         let mut v = std::mem::take(&mut self.pending[r]);
-        v.extend_from_slice(&self.inc.values(node)[self.reported[r]..upto]);
-        self.reported[r] = upto;
+        let values = self.inc.values(node);
+        let upto = upto.min(values.len());
+        let from = self.reported[r].min(upto);
+        v.extend_from_slice(&values[from..upto]);
+        self.reported[r] = upto.max(self.reported[r]);
         v
     }
 
@@ -800,7 +859,111 @@ impl Monitor {
     }
 
     /// Declares the trace complete: every value is final (windows clipped at the end).
+    /// Later pushes are refused ([`MonitorError::Finished`]); finishing twice is harmless.
     pub fn finish(&mut self) {
         self.finished = true;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::program::{Input, InputKind, Root, Window};
+
+    /// `eventually[0,2](x)` (a delay of 2) and `eventually (x)` (unbounded) over one input.
+    fn program() -> Program {
+        Program {
+            inputs: vec![Input {
+                name: "x".into(),
+                signal: "x".into(),
+                component: None,
+                kind: InputKind::Real,
+            }],
+            nodes: vec![
+                Op::Input(0),
+                Op::Eventually(Window::new(0, Some(2)), 0),
+                Op::Eventually(Window::new(0, None), 0),
+            ],
+            roots: vec![
+                Root {
+                    name: "bounded".into(),
+                    node: 1,
+                },
+                Root {
+                    name: "unbounded".into(),
+                    node: 2,
+                },
+            ],
+        }
+    }
+
+    /// A push after `finish()` panicked in `verdicts` (slice index starts at 1 but ends
+    /// at 0): finish reported every value, the push un-finished the trace, and the
+    /// settled prefix shrank below what had been reported.
+    #[test]
+    fn push_after_finish_is_an_error_and_verdicts_stay_final() {
+        let mut m = Monitor::new(program());
+        m.push(&[0.3]).unwrap();
+        m.finish();
+        assert_eq!(m.verdicts(0), vec![0.3]);
+        assert_eq!(m.verdicts(1), vec![0.3]);
+        let err = m.push(&[0.9]).unwrap_err();
+        assert_eq!(err, MonitorError::Finished { samples: 1 });
+        assert!(err.to_string().contains("finished"), "{err}");
+        assert_eq!(
+            m.push_many(&[&[1.0, 2.0]]),
+            Err(MonitorError::Finished { samples: 1 })
+        );
+        // Nothing changed: no new verdicts, the same trace.
+        assert!(m.verdicts(0).is_empty() && m.verdicts(1).is_empty());
+        assert_eq!(m.len(), 1);
+        assert_eq!(m.current(0), &[0.3]);
+        assert!(m.is_finished());
+        m.finish();
+        assert!(m.verdicts(0).is_empty());
+    }
+
+    #[test]
+    fn bad_samples_are_trace_errors() {
+        let mut m = Monitor::new(program());
+        assert!(matches!(
+            m.push(&[f64::NAN]),
+            Err(MonitorError::Trace(TraceError::NotFinite { index: 0, .. }))
+        ));
+        assert!(matches!(
+            m.push(&[1.0, 2.0]),
+            Err(MonitorError::Trace(TraceError::Columns {
+                expected: 1,
+                found: 2
+            }))
+        ));
+        // A refused sample leaves the monitor as it was.
+        assert!(m.is_empty());
+        m.push(&[0.5]).unwrap();
+        assert_eq!(m.len(), 1);
+    }
+
+    /// A sample of a program without inputs used to add nothing (no column to count
+    /// rows by): the monitor stayed empty whatever was pushed.
+    #[test]
+    fn a_program_without_inputs_still_counts_samples() {
+        let program = Program {
+            inputs: vec![],
+            nodes: vec![Op::Const(1.0)],
+            roots: vec![Root {
+                name: "c".into(),
+                node: 0,
+            }],
+        };
+        let mut m = Monitor::new(program);
+        m.push(&[]).unwrap();
+        m.push(&[]).unwrap();
+        assert_eq!(m.len(), 2);
+        assert_eq!(m.verdicts(0), vec![1.0, 1.0]);
+        m.finish();
+        assert!(matches!(
+            m.push(&[]),
+            Err(MonitorError::Finished { samples: 2 })
+        ));
     }
 }
