@@ -3,12 +3,16 @@
 
 use std::borrow::Cow;
 
+mod guard;
 mod reward_kernel;
+mod shapes;
+
+use guard::{guard, guard_state, InternalError};
 
 use numpy::{PyArray1, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyList;
+use pyo3::types::{PyBool, PyList, PyTuple};
 
 use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError};
@@ -17,7 +21,8 @@ use stlc_compiler::{
     Overrides, SourceFile,
 };
 use stlc_runtime::{
-    normalize, prefix_robustness, try_evaluate, try_evaluate_with, Monitor, Program, Trace,
+    incremental::MonitorError, normalize, prefix_robustness, try_evaluate, try_evaluate_with,
+    InputKind, Monitor, Program, Trace,
 };
 
 pyo3::create_exception!(stlc, CompileError, PyValueError, "A task or formula does not compile; `diagnostics` holds the structured diagnostics and `rendered` the text with line:col.");
@@ -158,29 +163,40 @@ fn _robustness_signal<'py>(
     is_bool: Vec<bool>,
     dt: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(PyValueError::new_err(format!(
-            "dt must be a positive number of seconds, got {dt}"
-        )));
-    }
-    let cols = columns(&names, &arrays, &is_bool)?;
-    let adhoc = compile_formula(formula, &cols.names, Some(dt))
-        .map_err(|diags| compile_error(py, &SourceFile::new("<formula>", formula), &diags))?;
-    let program = ir::lower_formula(&adhoc, true);
-    let mut out = run(py, &program, &cols)?;
-    Ok(PyArray1::from_vec(py, out.remove(0)))
+    guard(|| {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "dt must be a positive number of seconds, got {dt}"
+            )));
+        }
+        let cols = columns(&names, &arrays, &is_bool)?;
+        let adhoc = compile_formula(formula, &cols.names, Some(dt))
+            .map_err(|diags| compile_error(py, &SourceFile::new("<formula>", formula), &diags))?;
+        let program = ir::lower_formula(&adhoc, true);
+        let mut out = run(py, &program, &cols)?;
+        Ok(PyArray1::from_vec(py, out.remove(0)))
+    })
 }
 
 /// Accepts only float64 arrays (the wrapper converts); anything else is a TypeError
 /// naming the signal.
 #[pyfunction]
 fn _check_array(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<()> {
-    if obj.cast::<PyArrayDyn<f64>>().is_err() {
-        return Err(PyTypeError::new_err(format!(
-            "signal `{name}` must be a float64 numpy array"
-        )));
-    }
-    Ok(())
+    guard(|| {
+        if obj.cast::<PyArrayDyn<f64>>().is_err() {
+            return Err(PyTypeError::new_err(format!(
+                "signal `{name}` must be a float64 numpy array"
+            )));
+        }
+        Ok(())
+    })
+}
+
+/// Panics on purpose, inside the guard: the test that a panic reaches Python as
+/// `stlc.InternalError` and never as `PanicException`. Not part of the API.
+#[pyfunction]
+fn _panic_for_tests(message: &str) -> PyResult<()> {
+    guard(|| panic!("{message}"))
 }
 
 /// A checked task: its specs lowered once to the optimised program.
@@ -225,18 +241,20 @@ fn _load(
     path: std::path::PathBuf,
     overrides: Option<Vec<String>>,
 ) -> PyResult<PyTask> {
-    let file = stlc_compiler::load(&path).map_err(|e| match &e {
-        stlc_compiler::LoadError::Io(_, io) if io.kind() == std::io::ErrorKind::NotFound => {
-            PyFileNotFoundError::new_err((
-                2,
-                "No such file or directory",
-                path.display().to_string(),
-            ))
-        }
-        other => PyOSError::new_err(other.to_string()),
-    })?;
-    let dir = stlc_compiler::task_dir(&path);
-    task_from_source(py, &file.name, &file.text, Some(dir), overrides)
+    guard(|| {
+        let file = stlc_compiler::load(&path).map_err(|e| match &e {
+            stlc_compiler::LoadError::Io(_, io) if io.kind() == std::io::ErrorKind::NotFound => {
+                PyFileNotFoundError::new_err((
+                    2,
+                    "No such file or directory",
+                    path.display().to_string(),
+                ))
+            }
+            other => PyOSError::new_err(other.to_string()),
+        })?;
+        let dir = stlc_compiler::task_dir(&path);
+        task_from_source(py, &file.name, &file.text, Some(dir), overrides)
+    })
 }
 
 /// `_compile(source, name, base_dir=None, overrides=None)`: checks a task given as text.
@@ -249,37 +267,70 @@ fn _compile(
     base_dir: Option<std::path::PathBuf>,
     overrides: Option<Vec<String>>,
 ) -> PyResult<PyTask> {
-    task_from_source(py, name, source, base_dir.as_deref(), overrides)
+    guard(|| task_from_source(py, name, source, base_dir.as_deref(), overrides))
 }
 
 fn value_err(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
+impl PyTask {
+    /// The declared signals, for [`shapes::check_declared`].
+    fn declared_signals(&self) -> impl Iterator<Item = (&str, Ty)> + Clone {
+        self.task.signals.iter().map(|s| (s.name.as_str(), s.ty))
+    }
+
+    /// The trace's columns, each declared signal checked against its type first.
+    fn task_columns<'a>(
+        &self,
+        names: &[String],
+        arrays: &'a [PyReadonlyArrayDyn<'_, f64>],
+        is_bool: &[bool],
+    ) -> PyResult<Columns<'a>> {
+        shapes::check_declared("signal", self.declared_signals(), names, arrays, is_bool)?;
+        // A missing vector is named as the signal, not as its first component.
+        for input in &self.program.inputs {
+            if !names.iter().any(|n| *n == input.signal || *n == input.name) {
+                let ty = self.task.signal(&input.signal).map(|s| s.ty);
+                let shape = match ty {
+                    Some(Ty::Vec(k)) => format!("(N, {k})"),
+                    _ => "(N,)".to_string(),
+                };
+                let declared = ty.map_or(String::new(), |t| format!(", declared `{t}`"));
+                return Err(PyValueError::new_err(format!(
+                    "signal `{}` is missing from the trace: the specs read it{declared}; give it as a {shape} array",
+                    input.signal
+                )));
+            }
+        }
+        columns(names, arrays, is_bool)
+    }
+}
+
 #[pymethods]
 impl PyTask {
     /// The resolved task as JSON (the `stlc show --format json` document).
-    fn describe(&self) -> String {
-        show::json(&self.task).to_string()
+    fn describe(&self) -> PyResult<String> {
+        guard(|| Ok(show::json(&self.task).to_string()))
     }
 
     /// Program input columns (signal names, vector components as `v[i]`).
-    fn input_names(&self) -> Vec<String> {
-        self.program.inputs.iter().map(|i| i.name.clone()).collect()
+    fn input_names(&self) -> PyResult<Vec<String>> {
+        guard(|| Ok(self.program.inputs.iter().map(|i| i.name.clone()).collect()))
     }
 
-    fn spec_names(&self) -> Vec<String> {
-        self.task.specs.iter().map(|s| s.name.clone()).collect()
+    fn spec_names(&self) -> PyResult<Vec<String>> {
+        guard(|| Ok(self.task.specs.iter().map(|s| s.name.clone()).collect()))
     }
 
     /// The optimised program, one node per line.
-    fn ir(&self) -> String {
-        self.program.to_string()
+    fn ir(&self) -> PyResult<String> {
+        guard(|| Ok(self.program.to_string()))
     }
 
     /// The observation fields the signal bindings read.
-    fn fields_read(&self) -> Vec<String> {
-        bindings::fields_read(&self.task)
+    fn fields_read(&self) -> PyResult<Vec<String>> {
+        guard(|| Ok(bindings::fields_read(&self.task)))
     }
 
     /// ρ(φ, τ, 0) of every spec.
@@ -290,14 +341,16 @@ impl PyTask {
         arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
         is_bool: Vec<bool>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let cols = columns(&names, &arrays, &is_bool)?;
-        let program = &self.program;
-        let trace = make_trace(program, &cols, true)?;
-        // Only ρ at t = 0: the signals' buffers stay in the evaluator's pool.
-        let rho = py
-            .detach(|| try_evaluate_with(program, &trace, |s| s.iter().map(|s| s[0]).collect()))
-            .map_err(value_err)?;
-        Ok(PyArray1::from_vec(py, rho))
+        guard(|| {
+            let cols = self.task_columns(&names, &arrays, &is_bool)?;
+            let program = &self.program;
+            let trace = make_trace(program, &cols, true)?;
+            // Only ρ at t = 0: the signals' buffers stay in the evaluator's pool.
+            let rho = py
+                .detach(|| try_evaluate_with(program, &trace, |s| s.iter().map(|s| s[0]).collect()))
+                .map_err(value_err)?;
+            Ok(PyArray1::from_vec(py, rho))
+        })
     }
 
     /// The whole robustness signal of one spec.
@@ -309,16 +362,19 @@ impl PyTask {
         is_bool: Vec<bool>,
         spec: &str,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let Some(k) = self.task.specs.iter().position(|s| s.name == spec) else {
-            let known = self.spec_names().join(", ");
-            return Err(PyValueError::new_err(format!(
-                "task `{}` has no spec `{spec}`; its specs are {known}",
-                self.task.name
-            )));
-        };
-        let cols = columns(&names, &arrays, &is_bool)?;
-        let mut signals = run(py, &self.program, &cols)?;
-        Ok(PyArray1::from_vec(py, signals.swap_remove(k)))
+        guard(|| {
+            let Some(k) = self.task.specs.iter().position(|s| s.name == spec) else {
+                let known: Vec<&str> = self.task.specs.iter().map(|s| s.name.as_str()).collect();
+                return Err(PyValueError::new_err(format!(
+                    "task `{}` has no spec `{spec}`; its specs are {}",
+                    self.task.name,
+                    known.join(", ")
+                )));
+            };
+            let cols = self.task_columns(&names, &arrays, &is_bool)?;
+            let mut signals = run(py, &self.program, &cols)?;
+            Ok(PyArray1::from_vec(py, signals.swap_remove(k)))
+        })
     }
 
     /// p_t = ρ(φ, τ[0..=t], 0) for every spec (rows) and t (columns).
@@ -329,14 +385,16 @@ impl PyTask {
         arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
         is_bool: Vec<bool>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let cols = columns(&names, &arrays, &is_bool)?;
-        let len = cols.len.unwrap_or(0);
-        let program = &self.program;
-        let trace = make_trace(program, &cols, false)?;
-        let rows = py.detach(|| prefix_robustness(program, &trace));
-        let flat: Vec<f64> = rows.concat();
-        let arr = PyArray1::from_vec(py, flat);
-        arr.reshape([rows.len(), len])
+        guard(|| {
+            let cols = self.task_columns(&names, &arrays, &is_bool)?;
+            let len = cols.len.unwrap_or(0);
+            let program = &self.program;
+            let trace = make_trace(program, &cols, false)?;
+            let rows = py.detach(|| prefix_robustness(program, &trace));
+            let flat: Vec<f64> = rows.concat();
+            let arr = PyArray1::from_vec(py, flat);
+            arr.reshape([rows.len(), len])
+        })
     }
 
     /// Normalised robustness Δ·tanh(ρ/scale) (or the piecewise-linear map), per spec.
@@ -345,81 +403,110 @@ impl PyTask {
         py: Python<'py>,
         raw: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let raw = raw.as_slice()?;
-        if raw.len() != self.task.specs.len() {
-            return Err(PyValueError::new_err(format!(
-                "expected {} values (one per spec), got {}",
-                self.task.specs.len(),
-                raw.len()
-            )));
-        }
-        let l = &self.task.learn;
-        let out = raw
-            .iter()
-            .zip(&self.task.specs)
-            .map(|(r, s)| normalize(*r, s.scale, l.delta, l.normalize))
-            .collect();
-        Ok(PyArray1::from_vec(py, out))
+        guard(|| {
+            let raw = raw.as_array();
+            let specs = &self.task.specs;
+            if raw.len() != specs.len() {
+                return Err(PyValueError::new_err(format!(
+                    "raw has shape ({},); expected ({},), one value per spec ({})",
+                    raw.len(),
+                    specs.len(),
+                    specs
+                        .iter()
+                        .map(|s| s.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )));
+            }
+            // ±∞ map to ±Δ; NaN has no normalised value and would come out NaN.
+            if let Some((r, s)) = raw.iter().zip(specs).find(|(r, _)| r.is_nan()) {
+                return Err(PyValueError::new_err(format!(
+                    "raw robustness of spec `{}` is {r}",
+                    s.name
+                )));
+            }
+            let l = &self.task.learn;
+            let out = raw
+                .iter()
+                .zip(specs)
+                .map(|(r, s)| normalize(*r, s.scale, l.delta, l.normalize))
+                .collect();
+            Ok(PyArray1::from_vec(py, out))
+        })
     }
 
-    /// The task's signals from observation fields over T samples.
+    /// The task's signals from observation fields over T samples; each field of the
+    /// env schema is checked against its declared type. `is_bool`: which arrays were
+    /// numpy bools (absent: none).
+    #[pyo3(signature = (names, arrays, is_bool=None))]
     fn signals_from_obs<'py>(
         &self,
         py: Python<'py>,
         names: Vec<String>,
         arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        is_bool: Option<Vec<bool>>,
     ) -> PyResult<Vec<(String, Bound<'py, PyArrayDyn<f64>>)>> {
-        let mut fields: Vec<(String, bindings::Columns)> = Vec::new();
-        for (name, arr) in names.iter().zip(&arrays) {
-            let shape = arr.shape().to_vec();
-            let view = arr.as_array();
-            let cols = match shape.len() {
-                1 => vec![view.iter().copied().collect()],
-                2 => (0..shape[1])
-                    .map(|j| (0..shape[0]).map(|i| view[[i, j]]).collect())
-                    .collect(),
-                _ => {
-                    return Err(PyValueError::new_err(format!(
-                        "observation field `{name}` has shape {shape:?}; expected (T,) or (T, k)"
-                    )))
-                }
-            };
-            fields.push((name.clone(), bindings::Columns(cols)));
-        }
-        let values = bindings::compute_signals(&self.task, |n| {
-            fields.iter().find(|(f, _)| f == n).map(|(_, c)| c)
-        })
-        .map_err(value_err)?;
-        let mut out = Vec::new();
-        for (sig, v) in self.task.signals.iter().zip(values) {
-            let t = v.0.first().map_or(0, Vec::len);
-            let arr = if matches!(sig.ty, Ty::Vec(_)) {
-                let k = v.0.len();
-                let mut flat = vec![0.0; t * k];
-                for (j, c) in v.0.iter().enumerate() {
-                    for (i, x) in c.iter().enumerate() {
-                        flat[i * k + j] = *x;
+        guard(|| {
+            let is_bool = is_bool.unwrap_or_else(|| vec![false; names.len()]);
+            let schema = self.task.env.schema.fields.iter();
+            let declared = schema.map(|f| (f.name.as_str(), f.ty));
+            shapes::check_declared("observation field", declared, &names, &arrays, &is_bool)?;
+            let mut fields: Vec<(String, bindings::Columns)> = Vec::new();
+            for (name, arr) in names.iter().zip(&arrays) {
+                let shape = arr.shape().to_vec();
+                let view = arr.as_array();
+                let cols = match shape.len() {
+                    1 => vec![view.iter().copied().collect()],
+                    2 => (0..shape[1])
+                        .map(|j| (0..shape[0]).map(|i| view[[i, j]]).collect())
+                        .collect(),
+                    _ => {
+                        return Err(PyValueError::new_err(format!(
+                            "observation field `{name}` has shape {}; expected (T,) or (T, k)",
+                            shapes::py_shape(&shape)
+                        )))
                     }
-                }
-                PyArray1::from_vec(py, flat)
-                    .reshape(vec![t, k])?
-                    .to_dyn()
-                    .clone()
-            } else {
-                PyArray1::from_vec(py, v.0.into_iter().next().unwrap_or_default())
-                    .to_dyn()
-                    .clone()
-            };
-            out.push((sig.name.clone(), arr));
-        }
-        Ok(out)
+                };
+                fields.push((name.clone(), bindings::Columns(cols)));
+            }
+            let values = bindings::compute_signals(&self.task, |n| {
+                fields.iter().find(|(f, _)| f == n).map(|(_, c)| c)
+            })
+            .map_err(value_err)?;
+            let mut out = Vec::new();
+            for (sig, v) in self.task.signals.iter().zip(values) {
+                let t = v.0.first().map_or(0, Vec::len);
+                let arr = if matches!(sig.ty, Ty::Vec(_)) {
+                    let k = v.0.len();
+                    let mut flat = vec![0.0; t * k];
+                    for (j, c) in v.0.iter().enumerate() {
+                        for (i, x) in c.iter().enumerate() {
+                            flat[i * k + j] = *x;
+                        }
+                    }
+                    PyArray1::from_vec(py, flat)
+                        .reshape(vec![t, k])?
+                        .to_dyn()
+                        .clone()
+                } else {
+                    PyArray1::from_vec(py, v.0.into_iter().next().unwrap_or_default())
+                        .to_dyn()
+                        .clone()
+                };
+                out.push((sig.name.clone(), arr));
+            }
+            Ok(out)
+        })
     }
 
     /// A fresh online monitor over the task's specs.
-    fn monitor(&self) -> PyMonitor {
-        PyMonitor {
-            inner: Monitor::new(self.program.clone()),
-        }
+    fn monitor(&self) -> PyResult<PyMonitor> {
+        guard(|| {
+            Ok(PyMonitor {
+                inner: Monitor::new(self.program.clone()),
+                broken: false,
+            })
+        })
     }
 }
 
@@ -427,85 +514,155 @@ impl PyTask {
 #[pyclass(module = "stlc", name = "_Monitor")]
 struct PyMonitor {
     inner: Monitor,
+    /// A panic interrupted a call: the state is unknown (see [`guard_state`]).
+    broken: bool,
+}
+
+fn monitor_err(e: MonitorError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// One value per input column.
+fn check_sample_len(inner: &Monitor, got: usize) -> PyResult<()> {
+    let need = inner.program().inputs.len();
+    if got != need {
+        return Err(PyValueError::new_err(format!(
+            "expected {need} values (one per input), got {got}"
+        )));
+    }
+    Ok(())
 }
 
 #[pymethods]
 impl PyMonitor {
     /// One sample: one value per input column.
     fn push(&mut self, values: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
-        let v = values.as_slice()?;
-        let need = self.inner.program().inputs.len();
-        if v.len() != need {
-            return Err(PyValueError::new_err(format!(
-                "expected {need} values (one per input), got {}",
-                v.len()
-            )));
-        }
-        self.inner.push(v).map_err(value_err)
+        let inner = &mut self.inner;
+        guard_state(&mut self.broken, || {
+            let v = values.as_array();
+            check_sample_len(inner, v.len())?;
+            let v: Cow<'_, [f64]> = match v.as_slice() {
+                Some(s) => Cow::Borrowed(s),
+                None => Cow::Owned(v.to_vec()),
+            };
+            inner.push(&v).map_err(monitor_err)
+        })
     }
 
     /// One sample as plain float arguments, one per input (the fastest path from Python).
+    /// Python bools are ints, so `f64` extraction would take `True` as 1.0: a bool is
+    /// accepted only for a bool input.
     #[pyo3(signature = (*values))]
-    fn push_floats(&mut self, values: Vec<f64>) -> PyResult<()> {
-        let need = self.inner.program().inputs.len();
-        if values.len() != need {
-            return Err(PyValueError::new_err(format!(
-                "expected {need} values (one per input), got {}",
-                values.len()
-            )));
-        }
-        self.inner.push(&values).map_err(value_err)
+    fn push_floats(&mut self, values: &Bound<'_, PyTuple>) -> PyResult<()> {
+        let inner = &mut self.inner;
+        guard_state(&mut self.broken, || {
+            check_sample_len(inner, values.len())?;
+            let inputs = &inner.program().inputs;
+            let mut sample = Vec::with_capacity(inputs.len());
+            for (v, input) in values.iter().zip(inputs) {
+                let is_bool = v.is_instance_of::<PyBool>();
+                let x = if is_bool && input.kind != InputKind::Bool {
+                    None
+                } else {
+                    v.extract::<f64>().ok()
+                };
+                let Some(x) = x else {
+                    let kind = v.get_type().name()?;
+                    return Err(PyTypeError::new_err(format!(
+                        "input `{}` must be a number, got {kind}",
+                        input.name
+                    )));
+                };
+                sample.push(x);
+            }
+            inner.push(&sample).map_err(monitor_err)
+        })
     }
 
     /// A chunk: shape (inputs, k), one row per input column.
     fn push_many(&mut self, py: Python<'_>, chunk: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
-        let shape = chunk.shape().to_vec();
-        let need = self.inner.program().inputs.len();
-        if shape[0] != need {
-            return Err(PyValueError::new_err(format!(
-                "expected {need} rows (one per input), got {}",
-                shape[0]
-            )));
-        }
-        let data = chunk.as_slice()?;
-        let k = shape[1];
-        let rows: Vec<&[f64]> = (0..need).map(|j| &data[j * k..(j + 1) * k]).collect();
         let inner = &mut self.inner;
-        py.detach(|| inner.push_many(&rows)).map_err(value_err)
+        guard_state(&mut self.broken, || {
+            let shape = chunk.shape().to_vec();
+            let need = inner.program().inputs.len();
+            if shape[0] != need {
+                return Err(PyValueError::new_err(format!(
+                    "chunk has shape {}; expected ({need}, k), one row per input",
+                    shapes::py_shape(&shape)
+                )));
+            }
+            let view = chunk.as_array();
+            let data: Cow<'_, [f64]> = match view.as_slice() {
+                Some(s) => Cow::Borrowed(s),
+                None => Cow::Owned(view.iter().copied().collect()),
+            };
+            let k = shape[1];
+            let rows: Vec<&[f64]> = (0..need).map(|j| &data[j * k..(j + 1) * k]).collect();
+            py.detach(|| inner.push_many(&rows)).map_err(monitor_err)
+        })
     }
 
     /// Newly final values of every spec.
-    fn verdicts<'py>(&mut self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f64>>> {
-        (0..self.inner.program().roots.len())
-            .map(|r| PyArray1::from_vec(py, self.inner.verdicts(r)))
-            .collect()
+    fn verdicts<'py>(&mut self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+        let inner = &mut self.inner;
+        guard_state(&mut self.broken, || {
+            Ok((0..inner.program().roots.len())
+                .map(|r| PyArray1::from_vec(py, inner.verdicts(r)))
+                .collect())
+        })
     }
 
     /// Current values of every spec for the trace so far.
-    fn current<'py>(&mut self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f64>>> {
-        (0..self.inner.program().roots.len())
-            .map(|r| PyArray1::from_slice(py, self.inner.current(r)))
-            .collect()
+    fn current<'py>(&mut self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+        let inner = &mut self.inner;
+        guard_state(&mut self.broken, || {
+            Ok((0..inner.program().roots.len())
+                .map(|r| PyArray1::from_slice(py, inner.current(r)))
+                .collect())
+        })
     }
 
-    fn finish(&mut self) {
-        self.inner.finish();
+    /// Closes the trace: every value is final, and later pushes are a `ValueError`.
+    fn finish(&mut self) -> PyResult<()> {
+        let inner = &mut self.inner;
+        guard_state(&mut self.broken, || {
+            inner.finish();
+            Ok(())
+        })
+    }
+
+    /// Whether `finish()` closed the trace.
+    fn is_finished(&mut self) -> PyResult<bool> {
+        let inner = &self.inner;
+        guard_state(&mut self.broken, || Ok(inner.is_finished()))
     }
 
     /// Each spec's delay in samples (`None`: unbounded future).
-    fn delays(&self) -> Vec<Option<u64>> {
-        self.inner.delays().to_vec()
+    fn delays(&mut self) -> PyResult<Vec<Option<u64>>> {
+        let inner = &self.inner;
+        guard_state(&mut self.broken, || Ok(inner.delays().to_vec()))
     }
 
-    fn __len__(&self) -> usize {
-        self.inner.len()
+    fn __len__(&mut self) -> PyResult<usize> {
+        let inner = &self.inner;
+        guard_state(&mut self.broken, || Ok(inner.len()))
+    }
+
+    /// Panics on purpose in the middle of a call: the test that the monitor is then
+    /// marked broken and refuses further use. Not part of the API.
+    fn _panic_for_tests(&mut self) -> PyResult<()> {
+        let inner = &mut self.inner;
+        guard_state(&mut self.broken, || {
+            inner.finish();
+            panic!("a panic on purpose, half-way through a monitor call")
+        })
     }
 }
 
 /// PGA(τ) = Σν − λ·Σ_{i<j}|ν_i − ν_j| of one trajectory's normalised robustness.
 #[pyfunction]
 fn pga(values: Vec<f64>, lam: f64) -> PyResult<f64> {
-    stlc_runtime::pga(&values, lam).map_err(value_err)
+    guard(|| stlc_runtime::pga(&values, lam).map_err(value_err))
 }
 
 /// PeGLearn over trajectories (rows: one normalised robustness per spec): the global
@@ -517,19 +674,21 @@ fn peglearn<'py>(
     trajectories: Vec<Vec<f64>>,
     eps: f64,
 ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-    let r = stlc_runtime::peglearn(&trajectories, eps).map_err(value_err)?;
-    let d = pyo3::types::PyDict::new(py);
-    let edges: Vec<(usize, usize, f64)> = r
-        .graph
-        .edges
-        .iter()
-        .map(|e| (e.from, e.to, e.weight))
-        .collect();
-    d.set_item("edges", edges)?;
-    d.set_item("node_weights", r.node_weights)?;
-    d.set_item("spec_weights", PyArray1::from_vec(py, r.spec_weights))?;
-    d.set_item("fitness", PyArray1::from_vec(py, r.fitness))?;
-    Ok(d)
+    guard(|| {
+        let r = stlc_runtime::peglearn(&trajectories, eps).map_err(value_err)?;
+        let d = pyo3::types::PyDict::new(py);
+        let edges: Vec<(usize, usize, f64)> = r
+            .graph
+            .edges
+            .iter()
+            .map(|e| (e.from, e.to, e.weight))
+            .collect();
+        d.set_item("edges", edges)?;
+        d.set_item("node_weights", r.node_weights)?;
+        d.set_item("spec_weights", PyArray1::from_vec(py, r.spec_weights))?;
+        d.set_item("fitness", PyArray1::from_vec(py, r.fitness))?;
+        Ok(d)
+    })
 }
 
 /// Algorithm 1's frontier update from the PGAs of the frontier and the candidate.
@@ -544,44 +703,50 @@ fn update_frontier<'py>(
     buffer_size: usize,
     eta: f64,
 ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-    use stlc_runtime::{Statistic, UpdateStrategy};
-    let s = match strategy {
-        "replace" => UpdateStrategy::Replace,
-        "naive_merge" => UpdateStrategy::NaiveMerge,
-        "merge(min)" => UpdateStrategy::StrategicMerge(Statistic::Min),
-        "merge(max)" => UpdateStrategy::StrategicMerge(Statistic::Max),
-        "merge(mean)" => UpdateStrategy::StrategicMerge(Statistic::Mean),
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "strategy `{other}` is not one of replace, merge(min), merge(max), merge(mean), naive_merge"
-            )))
-        }
-    };
-    let u = stlc_runtime::update_frontier(&frontier, &candidate, s, buffer_size, eta)
-        .map_err(value_err)?;
-    let d = pyo3::types::PyDict::new(py);
-    d.set_item("selected", u.selected.clone())?;
-    d.set_item("frontier_len", u.frontier_len)?;
-    d.set_item("frontier_stat", u.frontier_stat)?;
-    d.set_item("candidate_stat", u.candidate_stat)?;
-    d.set_item("updated", u.updated)?;
-    d.set_item("converged", u.converged)?;
-    Ok(d)
+    guard(|| {
+        use stlc_runtime::{Statistic, UpdateStrategy};
+        let s = match strategy {
+            "replace" => UpdateStrategy::Replace,
+            "naive_merge" => UpdateStrategy::NaiveMerge,
+            "merge(min)" => UpdateStrategy::StrategicMerge(Statistic::Min),
+            "merge(max)" => UpdateStrategy::StrategicMerge(Statistic::Max),
+            "merge(mean)" => UpdateStrategy::StrategicMerge(Statistic::Mean),
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "strategy `{other}` is not one of replace, merge(min), merge(max), merge(mean), naive_merge"
+                )))
+            }
+        };
+        let u = stlc_runtime::update_frontier(&frontier, &candidate, s, buffer_size, eta)
+            .map_err(value_err)?;
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("selected", u.selected.clone())?;
+        d.set_item("frontier_len", u.frontier_len)?;
+        d.set_item("frontier_stat", u.frontier_stat)?;
+        d.set_item("candidate_stat", u.candidate_stat)?;
+        d.set_item("updated", u.updated)?;
+        d.set_item("converged", u.converged)?;
+        Ok(d)
+    })
 }
 
 #[pymodule]
 fn _stlc(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(pga, m)?)?;
-    m.add_function(wrap_pyfunction!(peglearn, m)?)?;
-    m.add_function(wrap_pyfunction!(update_frontier, m)?)?;
-    m.add("CompileError", m.py().get_type::<CompileError>())?;
-    m.add_function(wrap_pyfunction!(_robustness_signal, m)?)?;
-    m.add_function(wrap_pyfunction!(_check_array, m)?)?;
-    m.add_function(wrap_pyfunction!(_load, m)?)?;
-    m.add_function(wrap_pyfunction!(_compile, m)?)?;
-    m.add_class::<PyTask>()?;
-    m.add_class::<PyMonitor>()?;
-    m.add_class::<reward_kernel::PyRewardKernel>()?;
-    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    Ok(())
+    guard(|| {
+        m.add_function(wrap_pyfunction!(pga, m)?)?;
+        m.add_function(wrap_pyfunction!(peglearn, m)?)?;
+        m.add_function(wrap_pyfunction!(update_frontier, m)?)?;
+        m.add("CompileError", m.py().get_type::<CompileError>())?;
+        m.add("InternalError", m.py().get_type::<InternalError>())?;
+        m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
+        m.add_function(wrap_pyfunction!(_robustness_signal, m)?)?;
+        m.add_function(wrap_pyfunction!(_check_array, m)?)?;
+        m.add_function(wrap_pyfunction!(_load, m)?)?;
+        m.add_function(wrap_pyfunction!(_compile, m)?)?;
+        m.add_class::<PyTask>()?;
+        m.add_class::<PyMonitor>()?;
+        m.add_class::<reward_kernel::PyRewardKernel>()?;
+        m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        Ok(())
+    })
 }

@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use stlc_compiler::{bindings, hir};
 use stlc_runtime::reward::{Gp, GpScalars, Mlp, RewardModel};
 
-use crate::{value_err, PyTask};
+use crate::{guard, value_err, PyTask};
 
 /// How reward inputs become model features.
 enum Features {
@@ -150,22 +150,24 @@ impl PyRewardKernel {
         out_b: f32,
         range: f64,
     ) -> PyResult<Self> {
-        let (input_dim, feats) = features(task.as_deref(), inputs)?;
-        let mut ls = Vec::with_capacity(layers.len());
-        for (w, b) in &layers {
-            if w.shape()[1] != b.len() {
-                return Err(PyValueError::new_err(format!(
-                    "layer weights have {} outputs, biases {}",
-                    w.shape()[1],
-                    b.len()
-                )));
+        guard(|| {
+            let (input_dim, feats) = features(task.as_deref(), inputs)?;
+            let mut ls = Vec::with_capacity(layers.len());
+            for (w, b) in &layers {
+                if w.shape()[1] != b.len() {
+                    return Err(PyValueError::new_err(format!(
+                        "layer weights have {} outputs, biases {}",
+                        w.shape()[1],
+                        b.len()
+                    )));
+                }
+                ls.push((f32_layer(w)?, b.as_array().to_vec()));
             }
-            ls.push((f32_layer(w)?, b.as_array().to_vec()));
-        }
-        let first_in = layers.first().map_or(out_w.len(), |(w, _)| w.shape()[0]);
-        let m =
-            Mlp::new(first_in, ls, out_w.as_array().to_vec(), out_b, range).map_err(value_err)?;
-        Self::new(input_dim, feats, RewardModel::Mlp(m))
+            let first_in = layers.first().map_or(out_w.len(), |(w, _)| w.shape()[0]);
+            let m = Mlp::new(first_in, ls, out_w.as_array().to_vec(), out_b, range)
+                .map_err(value_err)?;
+            Self::new(input_dim, feats, RewardModel::Mlp(m))
+        })
     }
 
     /// An exact GP's posterior mean (see `GPReward`): `z` (n, d) standardised training
@@ -186,56 +188,60 @@ impl PyRewardKernel {
         constant: f64,
         range: f64,
     ) -> PyResult<Self> {
-        let (input_dim, feats) = features(task.as_deref(), inputs)?;
-        if z.shape()[1] != mean.len() {
-            return Err(PyValueError::new_err(format!(
-                "Z has {} columns, mean {} entries",
-                z.shape()[1],
-                mean.len()
-            )));
-        }
-        let g = Gp::new(
-            z.as_array().iter().copied().collect(),
-            alpha.as_array().to_vec(),
-            mean.as_array().to_vec(),
-            &std.as_array().to_vec(),
-            &lengthscale.as_array().to_vec(),
-            GpScalars {
-                outputscale,
-                y_scale,
-                constant,
-                range,
-            },
-        )
-        .map_err(value_err)?;
-        Self::new(input_dim, feats, RewardModel::Gp(g))
+        guard(|| {
+            let (input_dim, feats) = features(task.as_deref(), inputs)?;
+            if z.shape()[1] != mean.len() {
+                return Err(PyValueError::new_err(format!(
+                    "Z has {} columns, mean {} entries",
+                    z.shape()[1],
+                    mean.len()
+                )));
+            }
+            let g = Gp::new(
+                z.as_array().iter().copied().collect(),
+                alpha.as_array().to_vec(),
+                mean.as_array().to_vec(),
+                &std.as_array().to_vec(),
+                &lengthscale.as_array().to_vec(),
+                GpScalars {
+                    outputscale,
+                    y_scale,
+                    constant,
+                    range,
+                },
+            )
+            .map_err(value_err)?;
+            Self::new(input_dim, feats, RewardModel::Gp(g))
+        })
     }
 
     #[getter]
-    fn input_dim(&self) -> usize {
-        self.input_dim
+    fn input_dim(&self) -> PyResult<usize> {
+        guard(|| Ok(self.input_dim))
     }
 
     #[getter(feature_dim)]
-    fn py_feature_dim(&self) -> usize {
-        self.feature_dim()
+    fn py_feature_dim(&self) -> PyResult<usize> {
+        guard(|| Ok(self.feature_dim()))
     }
 
     /// R(x) of one reward-input vector (shape (input_dim,)).
     fn __call__(&self, x: PyReadonlyArray1<'_, f64>) -> PyResult<f64> {
-        let x = x.as_array();
-        self.check_width(x.len())?;
-        // A strided view (a column slice of a 2-D array) is copied; a contiguous one is not.
-        let owned;
-        let v = match x.as_slice() {
-            Some(v) => v,
-            None => {
-                owned = x.to_vec();
-                &owned
-            }
-        };
-        let f = self.featurize(v, 1)?;
-        self.model.predict(&f).map_err(value_err)
+        guard(|| {
+            let x = x.as_array();
+            self.check_width(x.len())?;
+            // A strided view (a column slice of a 2-D array) is copied; a contiguous one is not.
+            let owned;
+            let v = match x.as_slice() {
+                Some(v) => v,
+                None => {
+                    owned = x.to_vec();
+                    &owned
+                }
+            };
+            let f = self.featurize(v, 1)?;
+            self.model.predict(&f).map_err(value_err)
+        })
     }
 
     /// R of every row of `x` (shape (B, input_dim)).
@@ -244,17 +250,19 @@ impl PyRewardKernel {
         py: Python<'py>,
         x: PyReadonlyArray2<'_, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let shape = x.shape().to_vec();
-        self.check_width(shape[1])?;
-        let v: Vec<f64> = x.as_array().iter().copied().collect();
-        let f = self.featurize(&v, shape[0])?;
-        let dim = self.feature_dim().max(1);
-        let out = f
-            .chunks_exact(dim)
-            .take(shape[0])
-            .map(|row| self.model.predict(row))
-            .collect::<Result<Vec<f64>, _>>()
-            .map_err(value_err)?;
-        Ok(PyArray1::from_vec(py, out))
+        guard(|| {
+            let shape = x.shape().to_vec();
+            self.check_width(shape[1])?;
+            let v: Vec<f64> = x.as_array().iter().copied().collect();
+            let f = self.featurize(&v, shape[0])?;
+            let dim = self.feature_dim().max(1);
+            let out = f
+                .chunks_exact(dim)
+                .take(shape[0])
+                .map(|row| self.model.predict(row))
+                .collect::<Result<Vec<f64>, _>>()
+                .map_err(value_err)?;
+            Ok(PyArray1::from_vec(py, out))
+        })
     }
 }
