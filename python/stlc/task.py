@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,7 +12,7 @@ from typing import Any, Callable, Union
 import numpy as np
 import numpy.typing as npt
 
-from . import _stlc
+from . import _checks, _stlc
 
 ArrayLike = Union[npt.ArrayLike, np.ndarray]
 Trace = Mapping[str, ArrayLike]
@@ -124,10 +125,12 @@ class LearnConfig:
     eval_seeds: tuple[int, ...]
 
 
-def _columns(signals: Trace) -> tuple[list[str], list[np.ndarray], list[bool]]:
+def _columns(
+    signals: Trace, what: str = "signal", arg: str = "trace"
+) -> tuple[list[str], list[np.ndarray], list[bool]]:
     from . import _columns as columns
 
-    return columns(signals)
+    return columns(signals, what, arg)
 
 
 class Monitor:
@@ -135,7 +138,8 @@ class Monitor:
 
     A spec's robustness at time t is final once sample t + H has arrived, H its delay
     (`delays`); past-time specs are exact at once. `verdicts()` returns the newly final
-    values, `current()` the values for the trace so far, `finish()` closes the trace.
+    values, `current()` the values for the trace so far, `finish()` closes the trace
+    (a push after it is a `ValueError`: start a new monitor for a new trace).
     """
 
     def __init__(self, task: Task) -> None:
@@ -143,6 +147,13 @@ class Monitor:
         self._inputs = task._t.input_names()
         self._specs = task._t.spec_names()
         self._buf = np.zeros(len(self._inputs))
+        # Declared types of the signals the specs read: a sample's width comes from the
+        # declaration, not from the components the specs happen to use.
+        declared = {s.name: s.type for s in task.signals}
+        self._types = {
+            name.partition("[")[0]: declared.get(name.partition("[")[0], "scalar") for name in self._inputs
+        }
+        self._all_bool = bool(self._inputs) and all(t == "bool" for t in self._types.values())
         # The fast path goes straight to Rust: `push_floats(x, y, ...)`, one float per
         # input in `inputs` order.
         self.push_floats: Callable[..., None] = self._m.push_floats
@@ -153,28 +164,39 @@ class Monitor:
         return list(self._inputs)
 
     def _widths(self) -> dict[str, int]:
-        widths: dict[str, int] = {}
-        for name in self._inputs:
-            base, _, comp = name.partition("[")
-            widths[base] = max(widths.get(base, 0), int(comp[:-1]) + 1 if comp else 0)
-        return widths
+        """Each signal's width: 0 for scalars and booleans, k for a `veck`."""
+        return {base: int(t[3:]) if t.startswith("vec") else 0 for base, t in self._types.items()}
 
     def _value(self, name: str, v: Any, width: int, chunk: bool) -> np.ndarray:
-        try:
-            a = np.asarray(v, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"signal `{name}`: expected numbers, got {type(v).__name__}") from None
+        ty = self._types[name]
+        a, is_bool = _checks.array(f"signal `{name}`", v)
+        if is_bool and ty != "bool":
+            raise TypeError(f"signal `{name}` is declared `{ty}`, but a bool was given: pass numbers")
+        a = a.astype(np.float64)
         want: tuple[int, ...] = () if width == 0 else (width,)
         if chunk:
             if a.ndim != len(want) + 1 or a.shape[1:] != want:
                 shape = "(k,)" if width == 0 else f"(k, {width})"
-                raise ValueError(f"signal `{name}` has shape {a.shape}; expected {shape}")
+                raise ValueError(
+                    f"signal `{name}` has shape {a.shape}, but it is declared `{ty}`: expected {shape}"
+                )
         elif a.shape != want and not (width == 0 and a.shape == (1,)):
-            raise ValueError(f"signal `{name}` has shape {a.shape}; expected {want or 'a number'}")
+            expected = want or "a number"
+            raise ValueError(
+                f"signal `{name}` has shape {a.shape}, but it is declared `{ty}`: expected {expected}"
+            )
+        if ty == "bool" and not is_bool:
+            bad = ~np.isnan(a) & (a != 0.0) & (a != 1.0)
+            if bad.any():
+                raise ValueError(
+                    f"signal `{name}` is declared `bool`: expected True/False or 0/1, got {a[bad][0]}"
+                )
         return a
 
     def push(self, sample: Mapping[str, Any]) -> None:
         """One sample: signal name -> value (a float, or a length-k array for a vector)."""
+        if not isinstance(sample, Mapping):
+            raise TypeError(f"sample must be a dict of signal name -> value, got {type(sample).__name__}")
         widths = self._widths()
         values = {}
         for base, width in widths.items():
@@ -188,10 +210,17 @@ class Monitor:
 
     def push_values(self, values: ArrayLike) -> None:
         """One sample as numbers in `inputs` order."""
-        self._m.push(np.ascontiguousarray(values, dtype=np.float64))
+        a = _checks.float_array("values", values, allow_bool=self._all_bool)
+        if a.shape != (len(self._inputs),):
+            raise ValueError(
+                f"values has shape {a.shape}; expected ({len(self._inputs)},), one per input {self._inputs}"
+            )
+        self._m.push(a)
 
     def push_many(self, chunk: Mapping[str, ArrayLike]) -> None:
         """A chunk of samples: signal name -> (k,) or (k, width) array."""
+        if not isinstance(chunk, Mapping):
+            raise TypeError(f"chunk must be a dict of signal name -> array, got {type(chunk).__name__}")
         widths = self._widths()
         if not widths:
             raise ValueError("this task's specs read no signal")
@@ -212,7 +241,12 @@ class Monitor:
 
     def push_many_values(self, chunk: np.ndarray) -> None:
         """A chunk as an (inputs, k) float64 array (the fast path)."""
-        self._m.push_many(np.ascontiguousarray(chunk, dtype=np.float64))
+        a = _checks.float_array("chunk", chunk, allow_bool=self._all_bool)
+        if a.ndim != 2 or a.shape[0] != len(self._inputs):
+            raise ValueError(
+                f"chunk has shape {a.shape}; expected ({len(self._inputs)}, k), one row per input"
+            )
+        self._m.push_many(a)
 
     def verdicts(self) -> dict[str, np.ndarray]:
         return dict(zip(self._specs, self._m.verdicts()))
@@ -221,7 +255,13 @@ class Monitor:
         return dict(zip(self._specs, self._m.current()))
 
     def finish(self) -> None:
+        """Closes the trace: every value is final; a later push is a `ValueError`."""
         self._m.finish()
+
+    @property
+    def finished(self) -> bool:
+        """Whether `finish()` closed the trace."""
+        return bool(self._m.is_finished())
 
     def delays(self) -> dict[str, int | None]:
         return dict(zip(self._specs, self._m.delays()))
@@ -313,15 +353,20 @@ class Task:
     def robustness(self, trace: Trace, normalized: bool = False) -> np.ndarray:
         """ρ(φ, τ, 0) of every spec (in `spec_names` order); normalised into [−Δ, Δ] with
         `normalized=True`. `trace` maps each signal the specs read to its samples."""
+        norm = _checks.flag("normalized", normalized)
         raw = self._t.robustness(*_columns(trace))
-        return self._t.normalize(raw) if normalized else raw
+        return self._t.normalize(raw) if norm else raw
 
     def normalize(self, raw: ArrayLike) -> np.ndarray:
         """Each spec's normalised robustness, from raw values (one per spec)."""
-        return self._t.normalize(np.ascontiguousarray(raw, dtype=np.float64))
+        a = _checks.float_array("raw", raw)
+        if a.ndim != 1:
+            raise ValueError(f"raw has shape {a.shape}; expected ({len(self.specs)},), one value per spec")
+        return self._t.normalize(a)
 
     def robustness_signal(self, trace: Trace, spec: str) -> np.ndarray:
         """The whole robustness signal of one spec."""
+        _checks.string("spec", spec)
         return self._t.robustness_signal(*_columns(trace), spec)
 
     def prefix_robustness(self, trace: Trace) -> np.ndarray:
@@ -330,14 +375,8 @@ class Task:
 
     def signals_from_obs(self, fields: Mapping[str, ArrayLike]) -> dict[str, np.ndarray]:
         """The task's signals over T samples from observation fields ((T,) or (T, k) arrays)."""
-        names = list(fields)
-        arrays = []
-        for n in names:
-            try:
-                arrays.append(np.ascontiguousarray(fields[n], dtype=np.float64))
-            except (TypeError, ValueError):
-                raise ValueError(f"observation field `{n}`: expected numbers") from None
-        return dict(self._t.signals_from_obs(names, arrays))
+        names, arrays, kinds = _columns(fields, "observation field", "fields")
+        return dict(self._t.signals_from_obs(names, arrays, kinds))
 
     @property
     def fields_read(self) -> list[str]:
@@ -403,6 +442,8 @@ def load(path: str | Path, overrides: Overrides | None = None) -> Task:
     `{"learn.timesteps": 10000, "learn.frontier": "merge(min)"}` or a sequence
     `["learn.timesteps=10000"]`. String values are task-language text, so a string
     setting keeps its quotes: `{"env.reward_type": '"dense"'}`."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a str or a Path, got {type(path).__name__}")
     items = _override_list(overrides)
     inner = _stlc._load(Path(path), list(items) if items else None)
     return Task(inner, ("load", str(path), items))
@@ -416,8 +457,10 @@ def compile(
 ) -> Task:
     """Checks a task given as text. `base_dir` resolves relative paths (demo files);
     `overrides` as for `load`."""
-    if not isinstance(source, str):
-        raise TypeError(f"source must be a string, got {type(source).__name__}")
+    _checks.string("source", source)
+    _checks.string("name", name)
+    if base_dir is not None and not isinstance(base_dir, (str, os.PathLike)):
+        raise TypeError(f"base_dir must be a str, a Path or None, got {type(base_dir).__name__}")
     base = None if base_dir is None else str(base_dir)
     items = _override_list(overrides)
     inner = _stlc._compile(source, name, None if base is None else Path(base), list(items) if items else None)

@@ -20,6 +20,7 @@ from typing import Any, Callable, Union
 import gymnasium as gym
 import numpy as np
 
+from . import _checks
 from .envs import Shared, TaskEnv, field_dtype, field_shape, find_task_env, unshare
 
 __all__ = ["LearnedReward", "SignalRecorder", "Trajectory"]
@@ -86,6 +87,10 @@ class SignalRecorder(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructo
         chunk: int = 1,
     ) -> None:
         task = unshare(task)
+        online = _checks.flag("online", online)
+        chunk = _checks.integer("chunk", chunk, minimum=1)
+        if isinstance(fields, str) and fields != "all":
+            raise ValueError(f"fields must be None, 'all' or a list of field names, got {fields!r}")
         gym.utils.RecordConstructorArgs.__init__(
             self, task=Shared(task), fields=fields, online=online, chunk=chunk, _disable_deepcopy=True
         )
@@ -103,8 +108,8 @@ class SignalRecorder(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructo
             names = schema
         else:
             names = list(dict.fromkeys([*self.read, *_field_names(fields)]))
-        self.online = bool(online)
-        self.chunk = max(int(chunk), 1)
+        self.online = online
+        self.chunk = chunk
         self.buffers = _Buffers(self.task_env, names, self.task_env.env_spec.episode_steps + 1)
         self.monitor: Any = None
         self._fed = 0
@@ -280,9 +285,9 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
         gym.Wrapper.__init__(self, env)
         self.reward_fn = unshare(reward_fn)
         self.bonus_fn = unshare(bonus_fn)
-        self.beta = float(beta)
+        self.beta = _checks.number("beta", beta)
         self.goal_reward_fn = unshare(goal_reward_fn)
-        self.shaping_gamma = None if shaping_gamma is None else float(shaping_gamma)
+        self.shaping_gamma = None if shaping_gamma is None else _checks.number("shaping_gamma", shaping_gamma)
         self._prev: Any = None
         self._prev_r = 0.0
         self._getters: list[tuple[slice, Callable[[], Any]]] = []
@@ -317,7 +322,7 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
         if bonus_fn is not None:
             self.bonus_fn = bonus_fn
         if beta is not None:
-            self.beta = float(beta)
+            self.beta = _checks.number("beta", beta)
         if goal_reward_fn is not None:
             self.goal_reward_fn = goal_reward_fn
 

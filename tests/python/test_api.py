@@ -45,7 +45,6 @@ def test_compile_error_carries_diagnostics() -> None:
         ({"x": [1.0, 2.0], "y": [1.0]}, "signal `y` has 1 samples"),
         ({"x": []}, "empty"),
         ({"x": np.zeros((2, 2, 2))}, "signal `x` has shape (2, 2, 2)"),
-        ({"x": ["a", "b"]}, "signal `x`: expected real numbers"),
         ({"y": [1.0]}, "unknown signal `x`"),
         ({"x": [[1.0], [2.0, 3.0]]}, "signal `x`"),
     ],
@@ -63,6 +62,9 @@ def test_wrong_types() -> None:
         stlc.robustness("x > 0", [1.0])  # type: ignore[arg-type]
     with pytest.raises(TypeError):
         stlc.robustness("x > 0", {3: [1.0]})  # type: ignore[dict-item]
+    # Strings are the wrong kind of value (they used to be a ValueError).
+    with pytest.raises(TypeError, match="signal `x`: expected real numbers"):
+        stlc.robustness("x > 0", {"x": ["a", "b"]})
     with pytest.raises(ValueError):
         stlc.robustness("x > 0", {"x": [1.0]}, dt=0.0)
 

@@ -49,13 +49,16 @@ def test_errors_name_the_culprit(tmp_path: Path) -> None:
     assert err.value.diagnostics[0]["code"] == "E0023"
     assert "door.task:" in err.value.rendered and "hinge_qpos" in err.value.rendered
     t = stlc.load(TASKS / "door.task")
-    with pytest.raises(ValueError, match="`to_handle\\[0\\]` is missing"):
+    with pytest.raises(ValueError, match="signal `to_handle` is missing from the trace.*declared `vec3`"):
         t.robustness({"hinge": np.zeros(3)})
     with pytest.raises(ValueError, match="`hinge` is NaN at sample 2"):
         t.robustness({"hinge": np.array([0, 0, np.nan]), "to_handle": np.zeros((3, 3))})
     with pytest.raises(ValueError, match="no spec `nope`"):
         t.robustness_signal(door_trace(), "nope")
-    with pytest.raises(ValueError, match="`handle_to_eef_pos` has 2 components"):
+    with pytest.raises(
+        ValueError,
+        match=r"`handle_to_eef_pos` has shape \(3, 2\), but it is declared `vec3`: expected \(3, 3\)",
+    ):
         t.signals_from_obs({"hinge_qpos": np.zeros(3), "handle_to_eef_pos": np.zeros((3, 2))})
 
 
