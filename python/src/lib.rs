@@ -209,15 +209,26 @@ struct PyTask {
 /// The name the override text is shown under in a `CompileError`.
 const OVERRIDES_NAME: &str = "<overrides>";
 
+/// Where a task's text came from: a file (relative paths and the default demos file
+/// follow it), or a string with an optional folder for relative paths.
+#[derive(Clone, Copy)]
+enum Origin<'a> {
+    File(&'a std::path::Path),
+    Text(Option<&'a std::path::Path>),
+}
+
 fn task_from_source(
     py: Python<'_>,
     name: &str,
     text: &str,
-    base: Option<&std::path::Path>,
+    from: Origin<'_>,
     overrides: Option<Vec<String>>,
 ) -> PyResult<PyTask> {
     let overrides = Overrides::new(OVERRIDES_NAME, overrides.unwrap_or_default());
-    let out = check_source_with(text, base, &overrides);
+    let out = match from {
+        Origin::File(path) => stlc_compiler::check_file_source(text, path, &overrides),
+        Origin::Text(base) => check_source_with(text, base, &overrides),
+    };
     let file = SourceFile::new(name, text);
     match out.task {
         Some(task) => {
@@ -252,8 +263,7 @@ fn _load(
             }
             other => PyOSError::new_err(other.to_string()),
         })?;
-        let dir = stlc_compiler::task_dir(&path);
-        task_from_source(py, &file.name, &file.text, Some(dir), overrides)
+        task_from_source(py, &file.name, &file.text, Origin::File(&path), overrides)
     })
 }
 
@@ -267,7 +277,15 @@ fn _compile(
     base_dir: Option<std::path::PathBuf>,
     overrides: Option<Vec<String>>,
 ) -> PyResult<PyTask> {
-    guard(|| task_from_source(py, name, source, base_dir.as_deref(), overrides))
+    guard(|| {
+        task_from_source(
+            py,
+            name,
+            source,
+            Origin::Text(base_dir.as_deref()),
+            overrides,
+        )
+    })
 }
 
 fn value_err(e: impl std::fmt::Display) -> PyErr {

@@ -221,7 +221,7 @@ fn graph_of(values: Vec<f64>, eps: f64) -> PerformanceGraph {
 /// The local performance graph G_τ of one trajectory with robustness values
 /// `values[i] = ρ̃(φ_i, τ)`: an edge i → j of weight ν_i − ν_j whenever ν_i − ν_j > `eps`.
 ///
-/// `eps` ≥ 0 is the tie tolerance (ALSTL-SPEC §2 suggests 1e-3·Δ); differences of at
+/// `eps` ≥ 0 is the tie tolerance (1e-3·Δ by default, `learn.tolerance`; docs/algorithm.md); differences of at
 /// most `eps` are ties and give no edge.
 pub fn local_graph(values: &[f64], eps: f64) -> Result<PerformanceGraph, PegError> {
     check_vector(Argument::Values, 0, values)?;
@@ -266,7 +266,7 @@ pub fn pga(values: &[f64], lambda: f64) -> Result<f64, PegError> {
     Ok(n - lambda * pairwise_abs_sum(values))
 }
 
-/// The global graph over a set of trajectories (ALSTL-SPEC §3, "Aggregation \[I\]").
+/// The global graph over a set of trajectories (PeGLearn, paper §3.2; the aggregation rule is ours, see docs/algorithm.md).
 ///
 /// The net weight of i → j is w_G(i, j) = mean over τ of (ν_i(τ) − ν_j(τ)): each local
 /// edge contributes its weight in its own direction, an absent edge contributes 0. Only
@@ -719,7 +719,7 @@ mod tests {
         assert_eq!(node_weights(5, &edges), Ok(vec![5, 4, 4, 5, 3]));
     }
 
-    // ALSTL-SPEC §3 [F]: the published weight curves are softmax of the integer weights.
+    // The paper's published weight curves (its Figs. 1–4) are softmax of the integer weights.
     #[test]
     fn published_weight_curves() {
         assert_eq!(

@@ -1,4 +1,4 @@
-"""Reward inference (ALSTL-SPEC §4) and the reward models, on real tasks and episodes."""
+"""Reward inference (paper §3.2, docs/algorithm.md) and the reward models, on real tasks and episodes."""
 
 from __future__ import annotations
 
