@@ -1,17 +1,37 @@
 """`python -m stlc.learn run|demos ...`: what `stlc run` and `stlc demos` start.
 
-stlc run TASK [--out DIR] [--set key=value]... [--seed N] [--resume DIR] [--no-progress]
+stlc run TASK [--out DIR] [--set key=value]... [--seed N] [--no-progress]
+stlc run --resume DIR [--set learn.cycles=N] [--set learn.timesteps=N] [--no-progress]
 stlc demos TASK [--count N] [--out FILE] [--source scripted|expert] [--seed N] ...
+
+Exit status: 0 done (a finished run resumed: nothing to do), 1 a task that does not
+check or demonstrations that cannot be made, 2 bad arguments, files or directories,
+130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
+import pickle
 import sys
 import time
+import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+# The settings a resumed run may change: they extend it (more cycles, more steps) and
+# change nothing already learnt. Everything else would make the cycles done and the
+# cycles to come two different runs.
+RESUMABLE = ("learn.cycles", "learn.timesteps")
+
+
+class UsageError(Exception):
+    """Arguments that cannot be honoured; the message is the one line to print."""
+
+
+class DemosFailed(Exception):
+    """The demonstrations could not be made (generate_demos gave up)."""
 
 
 def load_task(path: str | Path, sets: Sequence[str]) -> Any:
@@ -22,64 +42,194 @@ def load_task(path: str | Path, sets: Sequence[str]) -> Any:
     return stlc.load(path)
 
 
-def _demos_for(task: Any, log: Any) -> tuple[list[Any], Path]:
+def _demos_for(task: Any, log: Any) -> tuple[list[Any], Path | None]:
+    """The demonstrations a new run starts from, and the file they came from (None: made
+    for this run only). See docs/demos.md, "Which set a run uses".
+
+    `source = file(...)`: that file, which must match the demos block (else ValueError
+    saying what differs). Otherwise demos.path: used when it is this task's set as the
+    demos block asks for it; generated into it when it is missing, unreadable or has no
+    sidecar; generated for this run only when it is this task's set made with other
+    settings; refused when it is another task's."""
     from . import demos as demos_mod
+    from .episode import load_episodes, sidecar
 
     path = Path(getattr(task.demos, "path", "") or "")
-    if path.is_file():
-        return demos_mod.load_demos(path, task), path
-    if task.demos.source.startswith("file"):
-        raise FileNotFoundError(f"the demonstration file {str(path)!r} the task names does not exist")
-    log(f"{path} does not exist: generating {task.demos.count} demonstrations ({task.demos.source} expert)")
-    episodes, provenance = demos_mod.generate_demos(task)
-    demos_mod.write_demos(path, episodes, provenance)
-    return episodes, path
+    named = demos_mod._file_source(str(task.demos.source)) is not None
+    if named:
+        if not path.is_file():
+            raise FileNotFoundError(f"the demonstration file {str(path)!r} the task names does not exist")
+        episodes, _ = demos_mod.generate_demos(task)  # loads, validates and checks it
+        return episodes, path
+    if not path.is_file():
+        n, source = task.demos.count, task.demos.source
+        log(f"{path} does not exist: generating {n} demonstrations ({source} expert)")
+        return _generate(task, path, write_to=path), path
+    try:
+        _, prov = load_episodes(path)
+    except ValueError as e:
+        log(f"{e}: generating the demonstrations again into {path}")
+        return _generate(task, path, write_to=path), path
+    if prov and prov.get("task") not in (None, task.name):
+        # Another task's set: never overwritten. Its fields may not even fit (that error first).
+        demos_mod.read_demos(path, task)
+        raise ValueError(
+            f"{path} holds the demonstrations of task `{prov.get('task')}`, not of `{task.name}`: "
+            "move it away, or point demos.path at another file"
+        )
+    try:
+        episodes, prov = demos_mod.read_demos(path, task)
+    except ValueError as e:
+        log(f"{e}: generating the demonstrations again into {path}")
+        return _generate(task, path, write_to=path), path
+    differs = demos_mod.demos_mismatch(task, episodes, prov, recorded=False)
+    if not differs:
+        return episodes, path
+    if not prov:
+        log(f"{path}: {differs[0]}: generating the demonstrations again into it")
+        return _generate(task, path, write_to=path), path
+    # This task's set, made with other settings (often a --set): a new set for this run
+    # only, so that the shared file is not rewritten back and forth.
+    log(
+        f"{path} does not match the task's demos block ({'; '.join(differs)}): generating "
+        f"{task.demos.count} demonstrations for this run (kept in the run directory; "
+        f"{path} and {sidecar(path).name} are left as they are)"
+    )
+    return _generate(task, path, write_to=None), None
 
 
-def cmd_run(argv: Sequence[str]) -> int:
+def _generate(task: Any, path: Path, write_to: Path | None) -> list[Any]:
+    from . import demos as demos_mod
+    from .writable import check_file
+
+    if write_to is not None:
+        check_file(write_to, "demos.path")
+    try:
+        episodes, provenance = demos_mod.generate_demos(task)
+    except RuntimeError as e:  # its "gave up after N rollouts"; not a bug
+        raise DemosFailed(str(e)) from None
+    if write_to is not None:
+        demos_mod.write_demos(write_to, episodes, provenance)
+    return list(episodes)
+
+
+def _key(setting: str) -> str:
+    return setting.split("=", 1)[0].strip()
+
+
+def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="stlc run", description="Learn a reward and a policy with AL-STL.")
-    p.add_argument("task", nargs="?", help="the .task file (not needed with --resume)")
+    p.add_argument("task", nargs="?", help="the .task file (not with --resume)")
     p.add_argument("--out", help="run directory (default runs/<task>-<date>)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--seed", type=int)
-    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last finished cycle")
+    p.add_argument(
+        "--resume",
+        metavar="DIR",
+        help="continue the run in DIR from its last finished cycle; "
+        f"only {' and '.join(RESUMABLE)} may be changed (--set), to extend it",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = p.parse_args(list(argv))
+    return p
 
-    from .alstl import config_doc, run
 
+def cmd_run(argv: Sequence[str]) -> int:
+    args = _parser().parse_args(list(argv))
     if args.resume:
-        rd = Path(args.resume)
-        if not (rd / "task.task").is_file() or not (rd / "config.json").is_file():
-            print(f"error: {rd} is not a run directory (no task.task / config.json)", file=sys.stderr)
-            return 2
-        import json
-
-        cfg = json.loads((rd / "config.json").read_text())
-        task = load_task(rd / "task.task", cfg.get("overrides", []))
-        from .episode import load_episodes
-
-        demos, _ = load_episodes(rd / "demos.npz")
-        seed = cfg.get("seed") if args.seed is None else args.seed
-        run(task, rd, demos, seed=seed, resume=True, progress=_progress(args))
-        return 0
+        return _resume(args)
     if not args.task:
-        p.error("a TASK is needed (or --resume DIR)")
+        _parser().error("a TASK is needed (or --resume DIR)")
+    from .alstl import config_doc, run
+    from .writable import check_dir
+
     task = load_task(args.task, args.sets)
     out = Path(args.out) if args.out else Path("runs") / f"{task.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    # Before the demonstrations are made and the env is built, not after.
+    check_dir(out, "--out" if args.out else "the run directory")
+    from .rundir import RunDir
+
+    RunDir(out).check_new()
     demos, demos_path = _demos_for(task, print)
     doc = config_doc(task, args.sets)
-    run(
-        task,
-        out,
-        demos,
-        seed=args.seed,
-        progress=_progress(args),
-        task_source=Path(args.task).read_text(),
-        config=doc,
-        demos_path=demos_path,
-    )
+    try:
+        run(
+            task,
+            out,
+            demos,
+            seed=args.seed,
+            progress=_progress(args),
+            task_source=Path(args.task).read_text(),
+            config=doc,
+            demos_path=demos_path,
+        )
+    except KeyboardInterrupt:
+        return _interrupted(out)
     return 0
+
+
+def _resume(args: Any) -> int:
+    from .alstl import run
+    from .episode import load_episodes
+    from .rundir import DamagedFile, RunDir
+
+    rd = RunDir(args.resume)
+    if args.task:
+        raise UsageError(
+            f"give a TASK or --resume {rd.root}, not both: a resumed run goes on with its own task.task"
+        )
+    if args.out and Path(args.out).resolve() != rd.root.resolve():
+        raise UsageError(f"--out {args.out} is not --resume {rd.root}: a resumed run stays in its directory")
+    if not rd.root.is_dir():
+        raise UsageError(f"--resume {rd.root}: no such directory")
+    if not (rd.root / "task.task").is_file():
+        raise UsageError(f"{rd.root} is not a run directory (no task.task)")
+    if not (rd.root / "config.json").is_file():
+        raise UsageError(
+            f"{rd.root} holds no complete run (no config.json: it stopped while it was being set up); "
+            f"start it again with stlc run TASK --out {rd.root}"
+        )
+    for s in args.sets:
+        if _key(s) not in RESUMABLE:
+            raise UsageError(
+                f"--set {s}: `{_key(s)}` cannot change when a run is resumed (only "
+                f"{' and '.join(RESUMABLE)} can, to extend it); start a new run to change it"
+            )
+    cfg = rd.config()
+    seed = cfg.get("seed")
+    if args.seed is not None and seed is not None and args.seed != seed:
+        raise UsageError(f"--seed {args.seed}: the run in {rd.root} has seed {seed}, which a resume keeps")
+    task = load_task(rd.root / "task.task", [*cfg.get("overrides", []), *args.sets])
+    demos_file = rd.root / "demos.npz"
+    try:
+        demos, _ = load_episodes(demos_file)
+    except (ValueError, FileNotFoundError) as e:
+        where = (
+            cfg.get("task", {}).get("demos", {}).get("path") if isinstance(cfg.get("task"), dict) else None
+        )
+        hint = (
+            f"copy the run's demonstrations back from {where}"
+            if where
+            else "the run cannot go on without them"
+        )
+        raise DamagedFile(demos_file, str(e).removeprefix(f"{demos_file}: "), hint) from None
+    try:
+        run(
+            task,
+            rd.root,
+            demos,
+            seed=seed if seed is None else int(seed),
+            resume=True,
+            progress=_progress(args),
+            resume_overrides=args.sets,
+        )
+    except KeyboardInterrupt:
+        return _interrupted(rd.root)
+    return 0
+
+
+def _interrupted(out: Path) -> int:
+    print(f"interrupted: stlc run --resume {out} goes on from the last finished cycle", file=sys.stderr)
+    return 130
 
 
 def _progress(args: Any) -> bool:
@@ -100,6 +250,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     cmd, rest = argv[0], argv[1:]
     import stlc
 
+    from .rundir import RunDirError
+
+    # User errors get one line each, never a traceback; anything else is a bug and
+    # keeps its traceback.
     try:
         if cmd == "run":
             return cmd_run(rest)
@@ -108,9 +262,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except stlc.CompileError as e:
         print(getattr(e, "rendered", str(e)), file=sys.stderr)
         return 1
-    except (FileNotFoundError, FileExistsError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
     except ModuleNotFoundError as e:
         print(
             f"error: the environment needs the Python package `{e.name}` ({e}); "
@@ -118,11 +269,30 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    except ValueError as e:
+    except RuntimeError as e:  # demonstrations that cannot be made (generate_demos)
         print(f"error: {e}", file=sys.stderr)
+        return 1
+    except (
+        UsageError,
+        RunDirError,
+        OSError,
+        ValueError,
+        pickle.UnpicklingError,
+        zipfile.BadZipFile,
+        EOFError,
+    ) as e:
+        print(f"error: {_one_line(e)}", file=sys.stderr)
         return 2
     print(f"error: unknown command `{cmd}` (run, demos)", file=sys.stderr)
     return 2
+
+
+def _one_line(e: BaseException) -> str:
+    if isinstance(e, OSError) and e.filename is not None and e.strerror:
+        # PermissionError and friends: "[Errno 13] Permission denied: 'x'" -> "x: Permission denied"
+        return f"{e.filename}: {e.strerror}"
+    text = " ".join(str(e).split())
+    return text or type(e).__name__
 
 
 if __name__ == "__main__":

@@ -14,6 +14,8 @@ the evaluation (evaluate.py) and the report (report.py).
 
 from __future__ import annotations
 
+import re
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -22,10 +24,11 @@ from typing import Any
 
 import numpy as np
 
-from .episode import Episode, load_episodes, rollout, save_episodes
+from .checkpoint import committed_state, load_latest
+from .episode import Episode, rollout, save_episodes
 from .features import FeatureModel, Featurizer
 from .frontier import Scores, score, spec_graph, update
-from .rundir import RunDir
+from .rundir import DamagedFile, RunDir, RunDirError
 
 __all__ = ["RunResult", "run"]
 
@@ -83,14 +86,20 @@ def _cycle_writer(
     frontier: tuple[list[Episode], Scores],
     candidate: tuple[list[Episode], Scores],
     new_frontier: list[Episode],
+    tape: Any,
+    off_policy: bool,
 ) -> Callable[[Path], None]:
-    """What one finished cycle leaves in its directory."""
+    """What one finished cycle leaves in its directory. The replay buffer and its tape go
+    there too, so that one rename commits them with the policy they belong to."""
     c = int(record["cycle"])
 
     def fill(d: Path) -> None:
         model_r.save(d / "reward_model.npz")
         agent.save(str(d / "policy.zip"))
         venv.save(str(d / "vecnormalize.pkl"))
+        if off_policy:
+            agent.save_replay_buffer(str(d / "replay.pkl"))
+            tape.save(d / "tape.npz")
         _save_set(d / "frontier.npz", task, frontier[0], frontier[1], {"cycle": c, "role": "frontier"})
         _save_set(d / "candidate.npz", task, candidate[0], candidate[1], {"cycle": c, "role": "candidate"})
         save_episodes(d / "frontier_next.npz", new_frontier, {"cycle": c, "role": "frontier after update"})
@@ -112,16 +121,23 @@ def run(
     task_source: str | None = None,
     config: dict[str, Any] | None = None,
     demos_path: str | Path | None = None,
+    resume_overrides: Sequence[str] = (),
+    warn: Log | None = None,
 ) -> RunResult:
     """Run AL-STL on `task` from `demos`, writing the run directory `out`.
 
-    `resume=True` continues a run in `out` from its last finished cycle (its own saved
-    task, config and demos are used; the arguments must describe the same run)."""
+    `resume=True` continues a run in `out` from its last finished cycle whose files read
+    back intact (checkpoint.py); its own saved task, config and demos are to be passed.
+    `task.learn.cycles` and `timesteps` may exceed the saved ones, to extend the run
+    (`resume_overrides`, the `--set` values that did it, are recorded in config.json). A
+    finished run is not run again: its summary is returned as it is. A directory with no
+    finished cycle starts over. `warn` gets the warnings (default: stderr)."""
     import torch
 
     from . import evaluate, report, training
-    from .reward import infer_rewards, load_reward_model, make_reward_model
+    from .reward import infer_rewards, make_reward_model
 
+    say_warning: Log = warn if warn is not None else (lambda m: print(m, file=sys.stderr, flush=True))
     torch.set_num_threads(1)
     # The reward model predicts one state per env step: BLAS threads only add wake-up
     # latency to such small products (measured 4–5× slower under load).
@@ -131,61 +147,71 @@ def run(
     rd = RunDir(out)
     lc = task.learn
     seed = int(lc.seed if seed is None else seed)
-    state = rd.state() if resume else None
-    if resume and state is None:
-        raise FileNotFoundError(f"{rd.root}: no finished cycle to resume from (no state.json)")
-    if not resume:
-        if rd.root.exists() and any(rd.root.iterdir()):
-            raise FileExistsError(f"{rd.root} exists and is not empty (pass --resume to continue it)")
-        rd.root.mkdir(parents=True, exist_ok=True)
-        if task_source is not None:
-            (rd.root / "task.task").write_text(task_source)
-        rd.write_json(rd.root / "config.json", {**(config or {}), "seed": seed})
-        score_demos = score(task, demos)
-        _save_set(rd.root / "demos.npz", task, list(demos), score_demos, {"source": str(demos_path or "")})
+    state = None
+    if resume:
+        state = committed_state(rd, say_warning)
+        if state is not None:
+            done = _finished(rd, task, state, log, say_warning)
+            if done is not None:
+                return done
+    else:
+        rd.check_new()
 
-    schedule = split_timesteps(lc.timesteps, lc.cycles)
+    # The env is built before anything is written: a missing package or a bad option
+    # leaves no half-made run directory behind.
     holder = training.RewardHolder()
     venv = training.build_vec_env(task, seed, holder)
     settings = training.reward_settings(task)
     feat = Featurizer(task)
     off_policy = training.is_off_policy(lc.algo)
-    start = 1
+    ck = load_latest(rd, task, venv.venv, off_policy, state, say_warning) if state is not None else None
+    if resume and ck is None:
+        why = "no finished cycle" if state is None else "no finished cycle reads back intact"
+        log(f"{rd.root}: {why}: starting over from its saved task and demonstrations")
+        rd.restart()
+    if not resume:
+        doc = {**(config or {}), "seed": seed}
+        if task_source is not None and _file_source(task):
+            task_source, doc = _own_demos(task_source, doc)
+        rd.setup(
+            task_source,
+            doc,
+            lambda p: _save_set(p, task, list(demos), score(task, demos), {"source": str(demos_path or "")}),
+        )
+
     metrics: list[dict[str, Any]] = []
     frontier: list[Episode]
     t_start = time.time()
     wall_before = 0.0
-    if state is not None:
-        c = int(state["cycle"])
-        rd.discard_after(c)
-        cdir = rd.cycle(c)
-        frontier, _ = load_episodes(cdir / "frontier_next.npz")
-        from stable_baselines3.common.vec_env import VecNormalize
-
-        venv = VecNormalize.load(str(cdir / "vecnormalize.pkl"), venv.venv)
-        agent = training.agent_class(task).load(str(cdir / "policy.zip"), env=venv, device="cpu")
-        holder.model = FeatureModel(load_reward_model(cdir / "reward_model.npz"), feat, settings.offset)
-        if off_policy:
-            agent.load_replay_buffer(str(rd.checkpoint / "replay.pkl"))
-            tape = training.RewardTape.load(rd.checkpoint / "tape.npz")
-        else:
-            tape = training.RewardTape(1, venv.num_envs)
-        metrics = list(state.get("metrics", []))
-        wall_before = float(state.get("wall_s", 0.0))
-        start = c + 1
-        log(f"resuming {rd.root} after cycle {c} ({agent.num_timesteps} steps done)")
-        if state.get("converged"):
-            start = lc.cycles + 1
+    converged = False
+    done_cycles, planned = 0, 0
+    if ck is not None:
+        venv, agent, tape, frontier = ck.venv, ck.agent, ck.tape, ck.frontier
+        holder.model = FeatureModel(ck.reward_model, feat, settings.offset)
+        metrics, wall_before, converged, done_cycles = ck.metrics, ck.wall_s, ck.converged, ck.cycle
+        planned = ck.planned_steps if ck.planned_steps is not None else _planned_before(rd, lc, done_cycles)
     else:
         frontier = list(demos)
         agent = training.build_agent(task, venv, seed, str(rd.tensorboard))
         tape = training.RewardTape(lc.replay_size if off_policy else 1, venv.num_envs)
+    if resume:
+        if converged and int(lc.cycles) > done_cycles:
+            raise RunDirError(
+                f"{rd.root}: the run converged after cycle {done_cycles} (learn.convergence), so "
+                f"learn.cycles = {lc.cycles} has nothing to extend; start a new run instead"
+            )
+        schedule = remaining_schedule(int(lc.cycles), int(lc.timesteps), done_cycles, planned)
+        _record_resume(rd, task, done_cycles, resume_overrides)
+        if ck is not None:
+            log(f"resuming {rd.root} after cycle {done_cycles} ({agent.num_timesteps} steps done)")
+    else:
+        schedule = split_timesteps(lc.timesteps, lc.cycles)
 
     from ..envs import make as make_env
 
     eval_env = make_env(task, seed=seed + 7919)
-    converged = bool(state.get("converged")) if state else False
-    for c in range(start, lc.cycles + 1):
+    first = lc.cycles + 1 if converged else done_cycles + 1
+    for c in range(first, lc.cycles + 1):
         t0 = time.time()
         f_scores = score(task, frontier)
         graph = spec_graph(task, f_scores)
@@ -203,13 +229,15 @@ def run(
         holder.model = FeatureModel(model_r, feat, settings.offset)
         relabelled = training.relabel(agent, tape, holder, settings.shaping_gamma)
         callbacks = [training.tape_callback(tape, settings.beta)] if off_policy else []
+        steps = schedule[c - done_cycles - 1]
         agent.learn(
-            schedule[c - 1],
+            steps,
             reset_num_timesteps=False,
             progress_bar=progress,
             callback=callbacks,
             tb_log_name="alstl",
         )
+        planned += steps
         act = training.policy_fn(agent, venv, deterministic=False)
         candidate = [
             rollout(eval_env, act, seed=seed * 100_003 + c * 1000 + k) for k in range(lc.candidate_size)
@@ -243,12 +271,6 @@ def run(
                 agent.logger.record(f"alstl/{k}", v)
         agent.logger.dump(agent.num_timesteps)
 
-        if off_policy:
-            rd.checkpoint.mkdir(parents=True, exist_ok=True)
-            agent.save_replay_buffer(str(rd.checkpoint / "replay_tmp.pkl"))
-            (rd.checkpoint / "replay_tmp.pkl").replace(rd.checkpoint / "replay.pkl")
-            tape.save(rd.checkpoint / "tape.npz")
-
         fill = _cycle_writer(
             task,
             rd,
@@ -256,10 +278,14 @@ def run(
             agent,
             venv,
             graph,
-            {**row, "update": upd},
+            # planned_steps: the steps the schedule gave cycles 1..c, which a resume that
+            # changes learn.timesteps or learn.cycles spreads the rest of the run from.
+            {**row, "update": upd, "planned_steps": planned},
             (frontier, f_scores),
             (candidate, c_scores),
             new_frontier,
+            tape,
+            off_policy,
         )
         rd.commit_cycle(c, fill, {"cycle": c, "metrics": metrics, "wall_s": wall, "converged": converged})
         rd.write_metrics(metrics)
@@ -292,12 +318,11 @@ def run(
         "timesteps": int(agent.num_timesteps),
         "cycles": last,
         "converged": converged,
-        "demos": len(demos) if not resume else None,
+        "demos": len(demos),
         "wall_s": round(wall, 1),
         "seed": seed,
         "evaluation": ev,
     }
-    rd.write_json(rd.root / "summary.json", summary)
     final = rd.root / "final"
     final.mkdir(exist_ok=True)
     agent.save(str(final / "policy.zip"))
@@ -305,12 +330,117 @@ def run(
     if holder.model is not None:
         holder.model.save(final / "reward_model.npz")
     report.write(rd, task, metrics, summary)
+    # Last: a summary.json for the last cycle says the run is finished (see `_finished`).
+    rd.write_json(rd.root / "summary.json", summary)
     result.summary = summary
     log(
         f"success {100 * ev['success_rate']:.1f}%  specs hold {100 * ev['spec_satisfaction']:.1f}%"
         f"  ({ev['episodes']} episodes)  report: {rd.root / 'report.md'}"
     )
     return result
+
+
+def remaining_schedule(cycles: int, timesteps: int, done: int, planned: int) -> list[int]:
+    """The steps of cycles done+1..cycles of a resumed run, `planned` of `timesteps` having
+    gone to the first `done`: what is left, spread as `split_timesteps` spreads a whole run
+    (so an unchanged run resumes on the schedule it started with). Raises RunDirError,
+    naming the setting, when `--set learn.cycles` / `learn.timesteps` leave nothing
+    sensible: fewer cycles than done, fewer steps than taken, steps but no cycle to take
+    them, or cycles but no steps."""
+    left_cycles, left_steps = cycles - done, timesteps - planned
+    per = planned // done if done else max(1, timesteps // max(1, cycles))
+    if left_cycles < 0:
+        raise RunDirError(f"learn.cycles = {cycles}, but the run has already finished {done} cycles")
+    if left_steps < 0:
+        raise RunDirError(f"learn.timesteps = {timesteps}, but the run has already taken {planned} steps")
+    if left_cycles == 0 and left_steps > 0:
+        raise RunDirError(
+            f"learn.timesteps = {timesteps} leaves {left_steps} steps but no cycle to take them "
+            f"(all {cycles} are done): raise learn.cycles too, e.g. "
+            f"--set learn.cycles={done + max(1, -(-left_steps // per))}"
+        )
+    if left_cycles > 0 and left_steps == 0:
+        raise RunDirError(
+            f"learn.cycles = {cycles} leaves {left_cycles} cycles with no steps ({planned} of "
+            f"learn.timesteps = {timesteps} are taken): raise learn.timesteps too, e.g. "
+            f"--set learn.timesteps={planned + per * left_cycles} keeps {per} per cycle"
+        )
+    return split_timesteps(left_steps, left_cycles) if left_cycles > 0 else []
+
+
+def _planned_before(rd: RunDir, lc: Any, done: int) -> int:
+    """The steps cycles 1..done were given, for a run directory whose cycle.json predates
+    `planned_steps`: the schedule of the settings it was started with."""
+    try:
+        learn = rd.config().get("task", {}).get("learn", {})
+    except DamagedFile:
+        learn = {}
+    total = int(learn.get("timesteps", lc.timesteps))
+    cycles = int(learn.get("cycles", lc.cycles))
+    return sum(split_timesteps(total, cycles)[:done])
+
+
+def _finished(rd: RunDir, task: Any, state: dict[str, Any], log: Log, warn: Log) -> RunResult | None:
+    """The result of a run that is already finished (its summary.json is that of its last
+    cycle and the settings are those it ran with); None when there is more to do."""
+    c = int(state["cycle"])
+    converged = bool(state.get("converged"))
+    try:
+        learn = rd.config().get("task", {}).get("learn", {})
+    except DamagedFile:
+        learn = {}
+    now = {k: getattr(task.learn, k) for k in ("cycles", "timesteps")}
+    same = all(learn.get(k, v) == v for k, v in now.items())
+    if not (same and (converged or c == int(task.learn.cycles))):
+        return None
+    path = rd.root / "summary.json"
+    if not path.is_file():
+        return None  # stopped while evaluating: evaluate again
+    try:
+        summary = rd.read_json(path)
+    except DamagedFile as e:
+        warn(f"warning: {e}; evaluating the final policy again to rebuild it")
+        return None
+    if not isinstance(summary, dict) or summary.get("cycles") != c:
+        return None
+    log(
+        f"{rd.root}: the run is finished ({c} cycles{', converged' if converged else ''}, "
+        f"{summary.get('timesteps')} steps; success {100 * float(summary.get('success_rate', 0)):.1f}%, "
+        f"see summary.json): nothing to resume. To train longer, raise learn.cycles and "
+        f"learn.timesteps: stlc run --resume {rd.root} --set learn.cycles=N --set learn.timesteps=M"
+    )
+    return RunResult(out=rd.root, cycles_done=c, metrics=list(state.get("metrics", [])), summary=summary)
+
+
+def _record_resume(rd: RunDir, task: Any, after: int, overrides: Sequence[str]) -> None:
+    """config.json says what a run ran with: a resume's overrides are added to it."""
+    cfg = rd.config()
+    learn = cfg.get("task", {}).get("learn") if isinstance(cfg.get("task"), dict) else None
+    if isinstance(learn, dict):
+        learn["cycles"], learn["timesteps"] = int(task.learn.cycles), int(task.learn.timesteps)
+    cfg["overrides"] = [*cfg.get("overrides", []), *overrides]
+    at = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    cfg["resumed"] = [*cfg.get("resumed", []), {"after_cycle": after, "overrides": list(overrides), "at": at}]
+    rd.write_json(rd.root / "config.json", cfg)
+
+
+_FILE_SOURCE = re.compile(r'file\(\s*"(?:[^"\\]|\\.)*"\s*\)')
+
+
+def _file_source(task: Any) -> bool:
+    return bool(_FILE_SOURCE.fullmatch(str(task.demos.source).strip()))
+
+
+def _own_demos(task_source: str, config: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """A task whose demonstrations are `file("...")` names a path relative to its own file;
+    the run directory's copy of the task points at the run's own copy of them instead
+    (DIR/demos.npz), so that `--resume DIR` finds them wherever the run was started."""
+    source = _FILE_SOURCE.sub('file("demos.npz")', task_source)
+    overrides = [
+        'demos.source=file("demos.npz")' if o.split("=", 1)[0].strip() == "demos.source" else o
+        for o in config.get("overrides", [])
+    ]
+    return source, {**config, "overrides": overrides}
 
 
 def config_doc(task: Any, overrides: Sequence[str]) -> dict[str, Any]:

@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import math
-import os
 import re
 import shlex
 import sys
@@ -33,10 +32,12 @@ import numpy as np
 
 from .episode import Episode, load_episodes, rollout, save_episodes, signals_of
 from .experts import Policy, RLExpert, expert_rl, family, plan, quiet_stdout, scripted_policy
+from .writable import check_file
 
 __all__ = [
     "default_demos_path",
     "demo_fields",
+    "demos_mismatch",
     "demo_robustness",
     "generate_demos",
     "load_demos",
@@ -149,7 +150,14 @@ def generate_demos(
         raise ValueError(f"need 0 <= successful <= count and count >= 1, got {successful} of {count}")
     recorded = _file_source(src)
     if recorded is not None:
-        return read_demos(recorded, task)
+        named, prov = read_demos(recorded, task)
+        differs = demos_mismatch(task, named, prov, recorded=True)
+        if differs:
+            raise ValueError(
+                f"{recorded}: the demonstrations the task names do not match its demos block: "
+                f"{'; '.join(differs)}"
+            )
+        return named, prov
     if src not in SOURCES:
         raise ValueError(f'demo source must be one of {", ".join(SOURCES)} or file("..."), not `{src}`')
     tries = int(10 * count + 10 if max_tries is None else max_tries)
@@ -289,11 +297,47 @@ def write_demos(path: str | Path, episodes: Sequence[Episode], provenance: Mappi
     atomically. Per-demo success, seed, expert, optimality and robustness go to the
     sidecar's `episodes` (from each episode's `meta`)."""
     save_episodes(path, [_compact(ep) for ep in episodes], provenance)
-    for p in (Path(path), Path(path).with_suffix(".json")):
-        # The atomic write's temporary file is private (0600); a demo set is data to share.
-        umask = os.umask(0)
-        os.umask(umask)
-        p.chmod(0o666 & ~umask)
+
+
+def demos_mismatch(
+    task: Any, episodes: Sequence[Episode], prov: Mapping[str, Any], *, recorded: bool
+) -> list[str]:
+    """How a demo set differs from what the task's `demos` block asks for, one phrase per
+    difference (empty: it is the set the task means).
+
+    Every set is checked for its size and its successes. A generated set (`recorded` is
+    False: source scripted or expert) must also come from this task, by the same expert
+    and first seed (and RL training steps), as its sidecar records; a file the task names
+    (`source = file(...)`) may come from another task on the same environment, and its
+    sidecar must be there (it is written with every set)."""
+    cfg = task.demos
+    count = int(cfg.count)
+    successful = int(min(cfg.successful, count))
+    wins = sum(bool(ep.success) for ep in episodes)
+    out: list[str] = []
+    if not prov:
+        out.append("it has no sidecar (.json) saying which task and expert made it")
+    if len(episodes) != count:
+        out.append(f"it holds {len(episodes)} demonstrations, demos.count is {count}")
+    if wins != successful:
+        out.append(f"{wins} of them succeed, demos.successful is {successful}")
+    if recorded or not prov:
+        return out
+    if prov.get("task") != task.name:
+        out.append(f"it was made for task `{prov.get('task')}`, not `{task.name}`")
+    recorder = prov.get("expert")
+    expert: Mapping[str, Any] = recorder if isinstance(recorder, Mapping) else {}
+    source = str(cfg.source)
+    if expert.get("source") != source:
+        out.append(f"it was made by the {expert.get('source')} expert, demos.source is {source}")
+    if prov.get("seed") != int(cfg.seed):
+        out.append(f"its first seed is {prov.get('seed')}, demos.seed is {int(cfg.seed)}")
+    if source == "expert" and prov.get("expert_steps") != int(cfg.expert_steps):
+        out.append(
+            f"its RL expert trained {prov.get('expert_steps')} steps, demos.expert_steps is "
+            f"{int(cfg.expert_steps)}"
+        )
+    return out
 
 
 def _shape_text(shape: tuple[int, ...]) -> str:
@@ -431,6 +475,9 @@ def main_demos(argv: list[str], out: TextIO | None = None) -> int:
         return int(e.code) if isinstance(e.code, int) else 2
     try:
         task = stlc.load(args.task, overrides=args.set or None)
+        path = args.out if args.out is not None else default_demos_path(task)
+        # Before generating (Door takes a minute, the RL expert hours), not after.
+        check_file(path, "--out" if args.out is not None else "demos.path")
         source = args.source
         if source is None and _file_source(str(task.demos.source)) is not None:
             source = "expert"  # regenerating a task that points at a file: its RL expert
@@ -445,9 +492,8 @@ def main_demos(argv: list[str], out: TextIO | None = None) -> int:
             max_tries=args.max_tries,
         )
         prov["command"] = "python -m stlc.learn demos " + shlex.join(argv)
-        path = args.out if args.out is not None else default_demos_path(task)
         write_demos(path, episodes, prov)
-    except (ValueError, RuntimeError, FileNotFoundError, KeyError) as e:
+    except (ValueError, RuntimeError, OSError, KeyError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     wins = sum(ep.success for ep in episodes)

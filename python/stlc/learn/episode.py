@@ -138,6 +138,9 @@ def write_atomic(path: str | Path, write: Any, mode: str = "wb") -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        # mkstemp makes the file private (0600); the result should have the mode any
+        # other file gets, 0666 less the umask, like those SB3 and torch write beside it.
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, mode) as f:
             write(f)
             f.flush()
@@ -146,6 +149,13 @@ def write_atomic(path: str | Path, write: Any, mode: str = "wb") -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    # The only way to read the umask is to set it; set it straight back.
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def sidecar(path: str | Path) -> Path:
@@ -220,7 +230,12 @@ def load_episodes(path: str | Path) -> tuple[list[Episode], dict[str, Any]]:
     prov: dict[str, Any] = {}
     side = sidecar(path)
     if side.is_file():
-        prov = json.loads(side.read_text())
+        try:
+            prov = json.loads(side.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise ValueError(f"{side}: not a readable JSON sidecar ({e})") from None
+        if not isinstance(prov, dict):
+            raise ValueError(f"{side}: not an stlc episode sidecar (a JSON object is expected)")
         for ep, m in zip(episodes, prov.get("episodes", [])):
             ep.meta = {k: v for k, v in m.items() if k not in ("length", "success")}
     return episodes, prov

@@ -1,20 +1,32 @@
 """The run directory of `stlc run`, and how a run survives `kill -9`.
 
-    DIR/task.task            the task file as run
-    DIR/config.json          the effective configuration (overrides applied), seed, versions
+    DIR/task.task            the task file as run (a `file(...)` demo source points at DIR/demos.npz)
+    DIR/config.json          the effective configuration (overrides applied), seed, versions,
+                             and under `resumed` every --resume with its overrides
     DIR/demos.npz (+ .json)  the demonstrations used
-    DIR/cycles/cycle_NNN/    per finished cycle: reward_model, policy.zip, vecnormalize.pkl,
-                             frontier.npz/.json, candidate.npz/.json, graph.json, cycle.json
-    DIR/checkpoint/          the replay buffer and its reward tape after the last cycle
-    DIR/state.json           the last finished cycle (written last, atomically)
+    DIR/cycles/cycle_NNN/    per finished cycle: reward_model.npz, policy.zip, vecnormalize.pkl,
+                             frontier.npz/.json, candidate.npz/.json, frontier_next.npz/.json,
+                             graph.json, cycle.json; off-policy runs also replay.pkl and tape.npz
+                             (the replay buffer and its reward tape, in the last cycle only)
+    DIR/state.json           the last finished cycle (written after its directory, atomically)
     DIR/metrics.csv          one row per cycle
     DIR/tb/                  TensorBoard logs
-    DIR/plots/*.png, DIR/report.md, DIR/summary.json
+    DIR/damaged/cycle_NNN/   a cycle set aside by --resume because a file of it was unreadable
+    DIR/final/, DIR/plots/*.png, DIR/report.md, DIR/summary.json   after the last cycle
 
-A cycle is committed in this order: replay buffer into `checkpoint/`, the cycle's files
-into a temporary directory renamed to `cycles/cycle_NNN`, then `state.json`. A crash
-before `state.json` leaves the previous cycle as the last finished one; on `--resume`,
-cycle directories after it are removed and that cycle is run again.
+A new run writes task.task and the demonstrations first and config.json last, so a
+directory with config.json has everything a run starts from. A cycle is committed as one
+unit: all its files, the replay buffer and its tape included, go into a temporary
+directory that is renamed to `cycles/cycle_NNN`; then `state.json` records it, and only
+then is the previous cycle's replay buffer removed. Whatever a kill interrupts, the last
+cycle in `state.json` has its policy, its normaliser and the buffer it was trained with
+side by side; on `--resume`, cycle directories after it are removed and the next cycle
+is run again.
+
+`STLC_LEARN_CRASH_AT=POINT:CYCLE` makes the process exit at once (`os._exit`) at that
+point of committing that cycle: `cycle-written` (its files are complete, before the
+rename), `cycle-renamed` (before state.json) or `state-written` (before the previous
+buffer is removed). The tests use it to kill a run where a crash is hardest to survive.
 """
 
 from __future__ import annotations
@@ -22,6 +34,8 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
+import re
 import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -29,7 +43,39 @@ from typing import Any
 
 from .episode import write_atomic
 
-__all__ = ["RunDir"]
+__all__ = ["DamagedFile", "RunDir", "RunDirError"]
+
+CRASH_ENV = "STLC_LEARN_CRASH_AT"
+BUFFER_FILES = ("replay.pkl", "tape.npz")
+# What a new run writes before config.json; a directory holding only these was stopped
+# while it was being set up, and a new run may take it over.
+SETUP_FILES = ("task.task", "demos.npz", "demos.json")
+_CYCLE = re.compile(r"^cycle_(\d+)$")
+
+
+class RunDirError(Exception):
+    """A run directory that cannot be used as asked. The message is one line: what is
+    wrong, and what to do."""
+
+
+class DamagedFile(RunDirError):
+    """A file of the run directory that is missing or cannot be read."""
+
+    def __init__(self, path: Path, reason: str, hint: str = "") -> None:
+        self.path = Path(path)
+        self.reason = reason
+        super().__init__(f"{path} is damaged ({reason}){'; ' + hint if hint else ''}")
+
+
+def reason_of(e: BaseException) -> str:
+    """One line for an exception from a reader (pickle, zip, json, numpy ...)."""
+    text = str(e).strip().splitlines()
+    return f"{type(e).__name__}: {text[0]}" if text and text[0] else type(e).__name__
+
+
+def _crash_point(point: str, c: int) -> None:
+    if os.environ.get(CRASH_ENV) == f"{point}:{c}":
+        os._exit(86)
 
 
 class RunDir:
@@ -46,6 +92,7 @@ class RunDir:
 
     @property
     def checkpoint(self) -> Path:
+        """Where runs before the one-directory commit kept the replay buffer (read on resume)."""
         return self.root / "checkpoint"
 
     @property
@@ -56,31 +103,111 @@ class RunDir:
     def tensorboard(self) -> Path:
         return self.root / "tb"
 
-    # -- state
+    # -- reading
+    def read_json(self, path: Path, hint: str = "") -> Any:
+        try:
+            return json.loads(path.read_text())
+        except FileNotFoundError:
+            raise DamagedFile(path, "missing", hint) from None
+        except (ValueError, UnicodeDecodeError) as e:  # json.JSONDecodeError is a ValueError
+            raise DamagedFile(path, reason_of(e), hint) from None
+
+    def config(self) -> dict[str, Any]:
+        doc = self.read_json(
+            self.root / "config.json", "it holds the run's settings and cannot be rebuilt; start a new run"
+        )
+        if not isinstance(doc, dict):
+            raise DamagedFile(self.root / "config.json", "not a JSON object")
+        return doc
+
     def state(self) -> dict[str, Any] | None:
+        """state.json, or None when there is none (no cycle finished). Raises DamagedFile
+        when it cannot be read; `committed_state` falls back to the cycle directories."""
         p = self.root / "state.json"
         if not p.is_file():
             return None
-        return dict(json.loads(p.read_text()))
+        doc = self.read_json(p)
+        if not isinstance(doc, dict) or not isinstance(doc.get("cycle"), int):
+            raise DamagedFile(p, "no `cycle` in it")
+        return doc
 
+    def finished_cycles(self) -> list[int]:
+        """The cycles with a committed directory (renamed into place), in order."""
+        if not self.cycles.is_dir():
+            return []
+        out = []
+        for d in self.cycles.iterdir():
+            m = _CYCLE.match(d.name)
+            if m and d.is_dir():
+                out.append(int(m.group(1)))
+        return sorted(out)
+
+    def cycle_record(self, c: int) -> dict[str, Any]:
+        doc = self.read_json(self.cycle(c) / "cycle.json")
+        if not isinstance(doc, dict):
+            raise DamagedFile(self.cycle(c) / "cycle.json", "not a JSON object")
+        return doc
+
+    # -- a new run
+    def check_new(self) -> None:
+        """A new run may go here: the directory is missing, empty, or holds only what a
+        run stopped during its set-up left (no config.json)."""
+        if not self.root.exists():
+            return
+        if not self.root.is_dir():
+            raise RunDirError(f"--out {self.root} is a file, not a directory")
+        left = [p.name for p in self.root.iterdir()]
+        if any(not (n in SETUP_FILES or (n.startswith(".") and n.endswith(".tmp"))) for n in left):
+            raise FileExistsError(f"{self.root} exists and is not empty (pass --resume to continue it)")
+
+    def setup(self, task_source: str | None, config: Mapping[str, Any], write_demos: Any) -> None:
+        """Write what a run starts from; config.json last (see the module's docstring)."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        if task_source is not None:
+            write_atomic(self.root / "task.task", lambda f: f.write(task_source), mode="w")
+        write_demos(self.root / "demos.npz")
+        self.write_json(self.root / "config.json", dict(config))
+
+    def restart(self) -> None:
+        """Remove what an earlier attempt left beyond the set-up (cycles, state, results),
+        for a run that starts over from its saved task and demonstrations."""
+        for name in ("cycles", "checkpoint", "final", "plots"):
+            shutil.rmtree(self.root / name, ignore_errors=True)
+        for name in ("state.json", "metrics.csv", "summary.json", "report.md"):
+            (self.root / name).unlink(missing_ok=True)
+
+    # -- writing
     def write_json(self, path: Path, doc: Any) -> None:
         write_atomic(path, lambda f: f.write(json.dumps(doc, indent=2, default=_default) + "\n"), mode="w")
 
     def commit_cycle(self, c: int, fill: Any, state: Mapping[str, Any]) -> Path:
-        """Write cycle `c`: `fill(tmp_dir)` writes its files; then the directory is renamed
-        into place and `state.json` records it as the last finished cycle."""
+        """Write cycle `c`: `fill(tmp_dir)` writes all its files (the replay buffer too);
+        then the directory is renamed into place, `state.json` records it as the last
+        finished cycle, and the buffers of earlier cycles are removed."""
         self.cycles.mkdir(parents=True, exist_ok=True)
         tmp = self.cycles / f".cycle_{c:03d}.tmp"
         if tmp.exists():
             shutil.rmtree(tmp)
         tmp.mkdir()
         fill(tmp)
+        _crash_point("cycle-written", c)
         final = self.cycle(c)
         if final.exists():
             shutil.rmtree(final)
         tmp.rename(final)
+        _crash_point("cycle-renamed", c)
         self.write_json(self.root / "state.json", dict(state))
+        _crash_point("state-written", c)
+        self.drop_buffers_before(c)
         return final
+
+    def drop_buffers_before(self, c: int) -> None:
+        """A replay buffer can be gigabytes: only the last committed cycle keeps one."""
+        for k in self.finished_cycles():
+            if k < c:
+                for name in BUFFER_FILES:
+                    (self.cycle(k) / name).unlink(missing_ok=True)
+        shutil.rmtree(self.checkpoint, ignore_errors=True)
 
     def discard_after(self, c: int) -> None:
         """Remove what a crashed run left after cycle `c` (unfinished or uncommitted)."""
@@ -88,8 +215,22 @@ class RunDir:
             return
         for d in self.cycles.iterdir():
             name = d.name.lstrip(".").removesuffix(".tmp")
-            if name.startswith("cycle_") and (d.name.startswith(".") or int(name[6:]) > c):
+            m = _CYCLE.match(name)
+            if m and (d.name.startswith(".") or int(m.group(1)) > c):
                 shutil.rmtree(d)
+
+    def put_aside(self, c: int) -> Path | None:
+        """Move cycle `c` out of the way into damaged/ (kept for inspection, not used)."""
+        if not self.cycle(c).is_dir():
+            return None
+        dest = self.root / "damaged" / self.cycle(c).name
+        k = 1
+        while dest.exists():
+            dest = self.root / "damaged" / f"{self.cycle(c).name}.{k}"
+            k += 1
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        self.cycle(c).rename(dest)
+        return dest
 
     def write_metrics(self, rows: Sequence[Mapping[str, Any]]) -> None:
         if not rows:
