@@ -153,7 +153,9 @@ def test_one_short_cycle_end_to_end(tmp_path: Path, task: str) -> None:
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["task"]["learn"]["timesteps"] == 300
     assert "learn.timesteps=300" in cfg["overrides"]
-    assert (out / "checkpoint" / "replay.pkl").is_file()
+    # The replay buffer and its tape are committed with the cycle they belong to.
+    assert (out / "cycles" / "cycle_001" / "replay.pkl").is_file()
+    assert (out / "cycles" / "cycle_001" / "tape.npz").is_file()
 
 
 def test_kill_9_then_resume(tmp_path: Path) -> None:

@@ -203,14 +203,9 @@ def _resume(args: Any) -> int:
     try:
         demos, _ = load_episodes(demos_file)
     except (ValueError, FileNotFoundError) as e:
-        where = (
-            cfg.get("task", {}).get("demos", {}).get("path") if isinstance(cfg.get("task"), dict) else None
-        )
-        hint = (
-            f"copy the run's demonstrations back from {where}"
-            if where
-            else "the run cannot go on without them"
-        )
+        # Not rebuilt from the task's demos.path: that file may have changed since, or the
+        # set may have been made for this run only.
+        hint = "the run cannot go on without the demonstrations it started from; start a new run"
         raise DamagedFile(demos_file, str(e).removeprefix(f"{demos_file}: "), hint) from None
     try:
         run(

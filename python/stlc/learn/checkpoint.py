@@ -57,7 +57,9 @@ def committed_state(rd: RunDir, warn: Warn) -> dict[str, Any] | None:
             warn(f"warning: {e}; no cycle directory to rebuild it from")
             return None
         warn(f"warning: {e}; rebuilt it from cycles/ (last finished cycle {len(rows)})")
-        return _state_from(rows)
+        state = _state_from(rows)
+        rd.write_json(rd.root / "state.json", state)
+        return state
 
 
 def _state_from(records: list[dict[str, Any]]) -> dict[str, Any]:
@@ -76,7 +78,7 @@ def _read(path: Path, reader: Callable[[Path], Any]) -> Any:
         raise DamagedFile(path, "missing")
     try:
         return reader(path)
-    except ModuleNotFoundError:
+    except (ModuleNotFoundError, DamagedFile):
         raise  # a missing package is not a damaged file (the caller names the package)
     except Exception as e:  # pickle, zip, numpy, json, SB3: each has its own errors
         raise DamagedFile(path, reason_of(e)) from None
@@ -93,6 +95,7 @@ def load_cycle(
 
     d = rd.cycle(c)
     record = _read(d / "cycle.json", lambda p: rd.cycle_record(c))
+    _read(d / "frontier_next.json", rd.read_json)  # named itself, not through the .npz
     frontier = _read(d / "frontier_next.npz", lambda p: load_episodes(p)[0])
     if not frontier:
         raise DamagedFile(d / "frontier_next.npz", "no episodes in it")
@@ -111,9 +114,13 @@ def load_cycle(
             tape = _read(tape_path, training.RewardTape.load)
             _check_buffer(agent, tape, replay, tape_path)
         else:
+            # SB3 trains from the buffer as soon as learning_starts is behind it, and HER
+            # cannot sample before an episode is complete: fill it again first.
+            agent.learning_starts = int(agent.num_timesteps) + int(task.learn.learning_starts)
             warn(
-                f"warning: cycle {c} kept no replay buffer (only the last cycle does): "
-                "training goes on with an empty one"
+                f"warning: cycle {c} kept no replay buffer (only the last cycle does): training "
+                f"goes on with an empty one, refilled for learn.learning_starts = "
+                f"{task.learn.learning_starts} steps first"
             )
             tape = training.RewardTape(task.learn.replay_size, venv.num_envs)
     return Checkpoint(

@@ -149,6 +149,9 @@ def generate_demos(
     if count < 1 or not 0 <= successful <= count:
         raise ValueError(f"need 0 <= successful <= count and count >= 1, got {successful} of {count}")
     recorded = _file_source(src)
+    if recorded is not None and src == str(cfg.source) and getattr(cfg, "path", None):
+        # The task resolved the path against its own directory; as spelled, it is relative.
+        recorded = Path(cfg.path)
     if recorded is not None:
         named, prov = read_demos(recorded, task)
         differs = demos_mismatch(task, named, prov, recorded=True)
