@@ -1,6 +1,6 @@
 """Reward inference from ranked demonstrations, and the reward models fitted to it.
 
-`infer_rewards` turns a set of episodes into a regression data set (ALSTL-SPEC §4): the
+`infer_rewards` turns a set of episodes into a regression data set (paper §3.2; docs/algorithm.md): the
 episodes are ranked by their cumulative fitness r_τ = ρ̃(τ)ᵀw, every sample of a satisfying
 episode gets a share of a monotone ramp 0 → κ·r_τ that follows the episode's partial
 cumulative fitness, every sample of a violating one a negative value that grows with its
@@ -121,7 +121,7 @@ def infer_rewards(
     density: bool = True,
     violations: str = "descent",
 ) -> RewardData:
-    """The reward data set of ALSTL-SPEC §4 for `episodes` (the frontier F).
+    """The reward data set of paper §3.2 (docs/algorithm.md) for `episodes` (the frontier F).
 
     1. ρ̃(τ) = `task.robustness(·, normalized=True)`; w = `weights`, or the PeGLearn weights
        of these episodes (`stlc.peglearn` with `task.learn.tolerance`) when None;
@@ -134,7 +134,7 @@ def infer_rewards(
        one-sample episode). Violating episode, `violations="descent"` (the default):
        the mirror image, p̌ = cummin(p), y_t = −((rank + 1)/m)·|r_τ|·(p̌_0 − p̌_t)/(p̌_0 − p̌_L),
        a ramp from 0 down to −((rank + 1)/m)·|r_τ| that falls where the episode lost
-       ground (t/L when p̌ is flat). `violations="spec"`: ALSTL-SPEC's literal
+       ground (t/L when p̌ is flat). `violations="spec"`: the literal
        y_t = −((rank + 1)/m)·|p_t|, negative throughout. Why the default differs: p_t is
        negative at the start of *every* episode (a spec not yet satisfied counts −Δ), so
        the literal form gives the start state — shared by good and bad demonstrations —
