@@ -96,15 +96,21 @@ impl Diagnostic {
 #[derive(Debug, Default)]
 pub struct Sink {
     diags: Vec<Diagnostic>,
+    errors: usize,
 }
 
 impl Sink {
     pub fn push(&mut self, d: Diagnostic) {
+        self.errors += usize::from(d.is_error());
         self.diags.push(d);
     }
 
     pub fn has_errors(&self) -> bool {
-        self.diags.iter().any(Diagnostic::is_error)
+        self.errors > 0
+    }
+
+    pub fn error_count(&self) -> usize {
+        self.errors
     }
 
     /// Sorted by position so output reads top to bottom.

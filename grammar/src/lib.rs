@@ -54,11 +54,59 @@ pub struct Parsed<T> {
 }
 
 /// Parses a whole `.task` file.
+///
+/// A file that stops in the middle (a file being typed, or one whose last `}` was lost)
+/// is repaired at the end of input: the closing brackets still open there are supplied
+/// as zero-width tokens after the last token and the file is parsed again, so every declaration
+/// before the cut is in the tree and gets checked. The errors are those of the original
+/// text (the unexpected end of file among them); all spans lie in the original text.
 pub fn parse_file(src: &str) -> Parsed<File> {
-    run(src, |tokens, errors| {
+    fn parse<'src>(
+        tokens: Tokens<'src>,
+        errors: &mut Recovered<'src>,
+    ) -> Result<File, ParseError<usize, Tok<'src>, LexError>> {
         parser::grammar::FileParser::new().parse(errors, tokens)
-    })
-    .map_tree(Option::unwrap_or_default)
+    }
+    let (tokens, lex_errors) = lexer::lex(src);
+    let closers = unclosed(&tokens);
+    let first = run_tokens(src, tokens.clone(), lex_errors.clone(), parse);
+    let cut = first
+        .errors
+        .iter()
+        .any(|e| matches!(e, SyntaxError::UnexpectedEof { .. }));
+    let tasks = |t: &Option<File>| t.as_ref().map_or(0, |f| f.tasks.len());
+    if cut && !closers.is_empty() {
+        // Right after the last real token, so a node closed by them ends where the text
+        // does (not on the blank lines after it).
+        let end = tokens.last().map_or(src.len(), |t| t.2);
+        let mut repaired = tokens;
+        repaired.extend(closers.into_iter().rev().map(|t| (end, t, end)));
+        let again = run_tokens(src, repaired, lex_errors, parse);
+        if tasks(&again.tree) >= tasks(&first.tree) {
+            return Parsed {
+                tree: again.tree.unwrap_or_default(),
+                errors: first.errors,
+            };
+        }
+    }
+    first.map_tree(Option::unwrap_or_default)
+}
+
+/// The closing tokens for the brackets still open at the end of `tokens`, innermost last.
+fn unclosed<'src>(tokens: &[lexer::Spanned<'src>]) -> Vec<Tok<'src>> {
+    let mut open = Vec::new();
+    for (_, t, _) in tokens {
+        match t {
+            Tok::LBrace => open.push(Tok::RBrace),
+            Tok::LParen => open.push(Tok::RParen),
+            Tok::LBracket => open.push(Tok::RBracket),
+            Tok::RBrace | Tok::RParen | Tok::RBracket => {
+                open.pop();
+            }
+            _ => {}
+        }
+    }
+    open
 }
 
 /// Parses a stand-alone formula such as `always[0,10](x > 0.1)`.
@@ -99,6 +147,18 @@ fn run<'src, T>(
     ) -> Result<T, ParseError<usize, Tok<'src>, LexError>>,
 ) -> Parsed<Option<T>> {
     let (tokens, lex_errors) = lexer::lex(src);
+    run_tokens(src, tokens, lex_errors, parse)
+}
+
+fn run_tokens<'src, T>(
+    src: &'src str,
+    tokens: Vec<lexer::Spanned<'src>>,
+    lex_errors: Vec<LexError>,
+    parse: impl FnOnce(
+        Tokens<'src>,
+        &mut Recovered<'src>,
+    ) -> Result<T, ParseError<usize, Tok<'src>, LexError>>,
+) -> Parsed<Option<T>> {
     let mut errors: Vec<SyntaxError> = lex_errors.into_iter().map(SyntaxError::Lex).collect();
     let mut recovered = Vec::new();
     let stream: Tokens<'src> = tokens.into_iter().map(Ok);

@@ -27,6 +27,24 @@ pub struct CheckOutput {
     pub diagnostics: Vec<Diagnostic>,
     /// The text of the overrides, when there were any: diagnostics may point into it.
     pub overrides: Option<OverrideSource>,
+    /// The syntax tree the checker read: with error nodes where declarations did not
+    /// parse, and completed at the end of input when the text stopped early.
+    pub tree: g::File,
+    /// What of the first task checked, even when other parts have errors (for editors).
+    pub partial: Partial,
+}
+
+/// The parts of a task that checked, whatever else in the file did not.
+#[derive(Debug, Clone, Default)]
+pub struct Partial {
+    /// The declared environment's schema, when its kind and id are known (invalid
+    /// options are left at their defaults).
+    pub env: Option<EnvSchema>,
+    /// Every signal declaration (an unknown type is `Ty::Error`).
+    pub signals: Vec<hir::Signal>,
+    /// Every spec declaration in order, with its checked form when its formula (and
+    /// every earlier spec it uses) checked.
+    pub specs: Vec<(String, Option<hir::Spec>)>,
 }
 
 impl CheckOutput {
@@ -89,6 +107,8 @@ fn check_source_in(
             task: None,
             diagnostics: sink.finish(),
             overrides: set,
+            tree: parsed.tree,
+            partial: Partial::default(),
         };
     }
     for extra in &tasks[1..] {
@@ -103,7 +123,15 @@ fn check_source_in(
             .with_hint("put each task in its own file"),
         );
     }
-    let task = TaskChecker::new(src, base_dir, file_stem, &mut sink).task(&tasks[0]);
+    // A file cut off at the end (being typed, or truncated) was completed by the parser;
+    // what is missing from it may simply not be written yet.
+    let cut_off = parsed
+        .errors
+        .iter()
+        .any(|e| matches!(e, g::SyntaxError::UnexpectedEof { .. }));
+    let mut checker = TaskChecker::new(src, base_dir, file_stem, &mut sink).cut_off(cut_off);
+    let task = checker.task(&tasks[0]);
+    let partial = std::mem::take(&mut checker.partial);
     let task = if sink.has_errors() || had_syntax_errors {
         None
     } else {
@@ -113,6 +141,8 @@ fn check_source_in(
         task,
         diagnostics: sink.finish(),
         overrides: set,
+        tree: parsed.tree,
+        partial,
     }
 }
 
@@ -121,6 +151,10 @@ struct TaskChecker<'a> {
     base_dir: Option<&'a Path>,
     file_stem: Option<&'a str>,
     sink: &'a mut Sink,
+    /// The text stops before the task's end: no "missing section" or "unused signal".
+    cut_off: bool,
+    /// Filled by [`TaskChecker::task`] whatever its outcome.
+    partial: Partial,
 }
 
 /// The declarations of a task, sorted by kind, duplicates reported.
@@ -144,13 +178,21 @@ impl<'a> TaskChecker<'a> {
             base_dir,
             file_stem,
             sink,
+            cut_off: false,
+            partial: Partial::default(),
         }
+    }
+
+    fn cut_off(mut self, cut_off: bool) -> Self {
+        self.cut_off = cut_off;
+        self
     }
 
     fn task(&mut self, t: &g::Task) -> Option<hir::Task> {
         let decls = self.collect(t);
         let env = decls.env.and_then(|e| self.env(e));
         let env_ok = decls.env.is_some() && env.is_some();
+        self.partial.env = env.as_ref().map(|e| e.schema.clone());
 
         // Signals.
         let mut entries: Vec<SignalEntry> = Vec::new();
@@ -202,7 +244,7 @@ impl<'a> TaskChecker<'a> {
 
         // A declaration that did not parse or check may be the one that uses a signal or
         // fills a section: then "unused" and "missing" would be false alarms.
-        let mut incomplete = t.items.iter().any(|i| matches!(i, Item::Error(_)));
+        let mut incomplete = self.cut_off || t.items.iter().any(|i| matches!(i, Item::Error(_)));
 
         // Specs.
         let mut specs: Vec<hir::Spec> = Vec::new();
@@ -222,8 +264,12 @@ impl<'a> TaskChecker<'a> {
                 used: &mut used,
                 sink: self.sink,
             };
-            let Some(formula) = scope.formula(&s.body) else {
+            let errors_before = scope.sink.error_count();
+            let formula = scope.formula(&s.body);
+            let clean = self.sink.error_count() == errors_before;
+            let Some(formula) = formula else {
                 incomplete = true;
+                self.partial.specs.push((s.name.name.clone(), None));
                 continue;
             };
             if !mentions_signal(&formula) {
@@ -246,7 +292,10 @@ impl<'a> TaskChecker<'a> {
                 scale_inferred: inferred,
                 source: self.src[s.body.span.range()].to_string(),
             });
+            let checked = specs.last().filter(|_| clean).cloned();
+            self.partial.specs.push((s.name.name.clone(), checked));
         }
+        self.partial.signals = signals.clone();
 
         // Blocks.
         let demos_block = decls.blocks.get("demos").copied();
@@ -280,7 +329,7 @@ impl<'a> TaskChecker<'a> {
                 missing.push((kind, example));
             }
         }
-        let missing = if t.items.iter().any(|i| matches!(i, Item::Error(_))) {
+        let missing = if self.cut_off || t.items.iter().any(|i| matches!(i, Item::Error(_))) {
             vec![]
         } else {
             missing
@@ -646,5 +695,66 @@ pub fn infer_scale(f: &Formula) -> f64 {
     match consts.as_slice() {
         [c] => *c,
         _ => 1.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const REACH: &str = "task t {\n  env panda_gym \"PandaReach-v3\"\n  signal d: scalar = norm(obs.achieved_goal - obs.desird_goal)\n  signal e: scalar = norm(obs.achieved_goal - obs.desired_goal)\n  spec reach = eventually[0, 2s] (e <= 0.2)\n  spec both = reach && always (e < 1)\n  spec bad = always (e + 1)\n  learn { algo = nope }\n";
+
+    fn codes(out: &CheckOutput) -> Vec<&'static str> {
+        out.diagnostics.iter().map(|d| d.code.as_str()).collect()
+    }
+
+    #[test]
+    fn a_cut_off_file_reports_its_syntax_error_and_every_semantic_error() {
+        let out = check_source(REACH, None);
+        let codes = codes(&out);
+        // The unknown field, the bad spec and the bad algorithm, then the missing `}`.
+        for code in ["E0023", "E0030", "E0062", "E0004"] {
+            assert!(codes.contains(&code), "{code} missing from {codes:?}");
+        }
+        // Nothing that only says the rest of the file is not written yet.
+        assert!(
+            !out.diagnostics
+                .iter()
+                .any(|d| d.message.starts_with("task `")),
+            "{:?}",
+            out.diagnostics
+        );
+        assert!(out.task.is_none());
+    }
+
+    #[test]
+    fn the_parts_that_check_are_kept() {
+        let out = check_source(REACH, None);
+        let p = &out.partial;
+        assert_eq!(p.env.as_ref().map(|e| e.id.as_str()), Some("PandaReach-v3"));
+        assert_eq!(p.signals.len(), 2);
+        let names: Vec<&str> = p.specs.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["reach", "both", "bad"]);
+        assert!(p.specs[0].1.is_some() && p.specs[1].1.is_some());
+        assert!(p.specs[2].1.is_none());
+        assert_eq!(out.tree.tasks.len(), 1);
+    }
+
+    #[test]
+    fn a_clean_file_has_its_task_and_the_same_partial() {
+        let src = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../tasks/panda_reach.task"
+        ))
+        .unwrap();
+        let out = check_source(&src, None);
+        let task = out.task.as_ref().expect("checks");
+        let checked: Vec<_> = out
+            .partial
+            .specs
+            .iter()
+            .filter_map(|(_, s)| s.clone())
+            .collect();
+        assert_eq!(checked, task.specs);
     }
 }
