@@ -945,3 +945,74 @@ fn pathological_documents_get_answers() {
     }
     assert_eq!(c.finish(), Exit::Clean);
 }
+
+#[test]
+fn diagnostics_are_capped_errors_first_with_a_note_on_the_rest() {
+    use stlc_compiler::lsp::server::Options;
+    // 1 200 unused signals (warnings) above 30 unknown keys (errors): before the cap,
+    // every one of them was published on every change.
+    let mut text = String::from("task t {\n  env robosuite \"Door\"\n");
+    for i in 0..1200 {
+        text.push_str(&format!("  signal s{i}: scalar = obs.hinge_qpos\n"));
+    }
+    text.push_str("  spec p = s0 < 1\n  demos { source = expert, count = 5 }\n");
+    text.push_str("  reward { model = mlp[200, 200], range = 1.0 }\n");
+    text.push_str("  learn { algo = sac, timesteps = 1000");
+    for i in 0..30 {
+        text.push_str(&format!(",\n    gama{i} = 0.9"));
+    }
+    text.push_str(" }\n}\n");
+    let all = stlc_compiler::check_source(&text, None).diagnostics;
+    assert_eq!(all.len(), 1199 + 30);
+    let errors = all.iter().filter(|d| d.is_error()).count();
+    assert_eq!(errors, 30);
+
+    let (server, client) = Connection::memory();
+    let opts = Options {
+        max_diagnostics: 1000,
+        ..Options::default()
+    };
+    let mut c = Client {
+        conn: client,
+        server: Some(std::thread::spawn(move || {
+            stlc_compiler::lsp::serve_with(&server, opts).expect("protocol error")
+        })),
+        next_id: 0,
+        notifications: VecDeque::new(),
+    };
+    c.result(
+        "initialize",
+        json!({ "processId": null, "rootUri": null, "capabilities": vscode_like() }),
+    );
+    let uri = "untitled:many.task";
+    let d = c.open(uri, &text);
+    assert_eq!(d.len(), 1001);
+    let (shown, note) = d.split_at(1000);
+    // Every error is shown, the rest of the room goes to the first warnings.
+    assert_eq!(
+        shown.iter().filter(|d| d["severity"] == 1).count(),
+        errors,
+        "all errors shown"
+    );
+    let lines: Vec<u64> = shown
+        .iter()
+        .map(|d| d["range"]["start"]["line"].as_u64().unwrap())
+        .collect();
+    assert!(lines.windows(2).all(|w| w[0] <= w[1]), "in file order");
+    let note = &note[0];
+    assert_eq!(note["severity"], 3, "information");
+    let msg = note["message"].as_str().unwrap();
+    let left = all.len() - 1000;
+    assert!(
+        msg.starts_with(&format!(
+            "{left} more diagnostics not shown (0 errors, {left} warnings)"
+        )),
+        "{msg}"
+    );
+    assert!(msg.contains("`stlc check` lists them all"), "{msg}");
+    // Under the cap, nothing changes: the fixed file gets exactly `stlc check`'s list.
+    let small = "task t {\n  env robosuite \"Door\"\n  signal a: scalar = obs.hinge_qpos\n}\n";
+    let d = c.open("untitled:few.task", small);
+    assert_eq!(got(&d), expected(small, None));
+    assert_eq!(c.finish(), Exit::Clean);
+}

@@ -1,11 +1,14 @@
 //! `stlc lsp`: the language server.
 //!
-//! It speaks the Language Server Protocol over stdio through rust-analyzer's
-//! `lsp-server` transport and reuses the compiler front end: the diagnostics are those of
+//! It speaks the Language Server Protocol over stdio through its own transport (into
+//! the message types and channels of rust-analyzer's `lsp-server`) and reuses the compiler front end: the diagnostics are those of
 //! `stlc check` (same codes and messages), and hovers, completion and navigation read the
 //! error-tolerant parse, so a half-typed file still gets all of them.
 //!
-//! - [`server`]: the message loop, initialisation, shutdown and dispatch;
+//! - [`transport`]: the stdio threads; [`framing`] cuts the input into bodies and
+//!   [`jsonrpc`] checks them, so no input can crash the server or make it allocate
+//!   without bound;
+//! - [`server`]: the message loop, initialisation, shutdown, dispatch and debouncing;
 //! - [`document`]: open documents, full and incremental sync, UTF-16 positions;
 //! - [`analysis`]: check, parse and index one version of a document;
 //! - [`checked`]: the checked form of each spec, even when the file has other errors;
@@ -18,25 +21,30 @@ pub mod checked;
 pub mod completion;
 pub mod diagnostics;
 pub mod document;
+pub mod framing;
 pub mod hover;
 pub mod index;
+pub mod jsonrpc;
 pub mod navigation;
 pub mod server;
 pub mod symbols;
+pub mod transport;
 
-pub use server::{capabilities, serve, Exit};
+pub use server::{capabilities, serve, serve_with, Exit, Options};
 
 /// Runs the server on stdin/stdout until the client says `exit`. Returns the process
 /// exit code: 0 after `shutdown` then `exit`, 1 otherwise (as the protocol specifies).
 pub fn run_stdio() -> u8 {
-    let (conn, io_threads) = lsp_server::Connection::stdio();
+    let (conn, transport) = transport::stdio();
     let exit = serve(&conn);
     drop(conn);
-    let joined = io_threads.join();
-    match (exit, joined) {
-        (Ok(Exit::Clean), _) => 0,
-        (Ok(_), _) => 1,
-        (Err(e), _) => {
+    if let Err(e) = transport.join() {
+        eprintln!("stlc lsp: writing to the client failed: {e}");
+    }
+    match exit {
+        Ok(Exit::Clean) => 0,
+        Ok(_) => 1,
+        Err(e) => {
             eprintln!("stlc lsp: {e}");
             1
         }

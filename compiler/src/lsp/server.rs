@@ -1,14 +1,19 @@
 //! The message loop: initialisation, dispatch of requests and notifications, publishing
 //! diagnostics, shutdown and exit.
 //!
-//! Diagnostics are published when the queue of incoming messages is empty, so a burst of
-//! edits costs one check, not one per keystroke; requests always see the latest text.
+//! Diagnostics are debounced: a change is checked and published once no other change
+//! has come for [`DEBOUNCE`] (an open or a save at once), so a burst of keystrokes costs
+//! one check, not one per keystroke; requests always see the latest text. At most
+//! [`diagnostics::MAX_DIAGNOSTICS`] are published per document.
 //! A handler that panics answers its request with an internal error instead of taking
 //! the server down; unknown methods get `MethodNotFound`, bad parameters
 //! `InvalidParams`, and requests after `shutdown` `InvalidRequest`.
 
 use std::collections::HashMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::RecvTimeoutError;
 
 use lsp_server::{Connection, ErrorCode, Message, Notification, ProtocolError, Request, Response};
 use lsp_types::{
@@ -37,6 +42,29 @@ pub enum Exit {
     WithoutShutdown,
     /// The client went away without `exit`.
     Disconnected,
+}
+
+/// How long the server waits after a change, for the next one, before it checks the
+/// document and publishes its diagnostics. Long enough to span the gaps between
+/// keystrokes of fast typing, short enough to feel immediate when typing stops.
+pub const DEBOUNCE: Duration = Duration::from_millis(200);
+
+/// The server's tunables; [`serve`] uses the defaults.
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// See [`DEBOUNCE`].
+    pub debounce: Duration,
+    /// See [`diagnostics::MAX_DIAGNOSTICS`].
+    pub max_diagnostics: usize,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            debounce: DEBOUNCE,
+            max_diagnostics: diagnostics::MAX_DIAGNOSTICS,
+        }
+    }
 }
 
 /// What the server advertises.
@@ -103,12 +131,20 @@ struct Server<'c> {
     caps: ClientCaps,
     /// Documents whose diagnostics are out of date, in the order they changed.
     dirty: Vec<Uri>,
+    /// When to publish them: [`Options::debounce`] after the last change.
+    due: Option<Instant>,
+    opts: Options,
     shutdown: bool,
 }
 
 /// Serves one session on `conn`: waits for `initialize`, then handles messages until
 /// `exit`.
 pub fn serve(conn: &Connection) -> Result<Exit, ProtocolError> {
+    serve_with(conn, Options::default())
+}
+
+/// [`serve`] with other [`Options`].
+pub fn serve_with(conn: &Connection, opts: Options) -> Result<Exit, ProtocolError> {
     let caps = loop {
         let msg = match conn.receiver.recv() {
             Ok(m) => m,
@@ -142,6 +178,8 @@ pub fn serve(conn: &Connection) -> Result<Exit, ProtocolError> {
         docs: DocumentStore::default(),
         caps,
         dirty: Vec::new(),
+        due: None,
+        opts,
         shutdown: false,
     };
     server.run()
@@ -150,6 +188,19 @@ pub fn serve(conn: &Connection) -> Result<Exit, ProtocolError> {
 fn send(conn: &Connection, msg: Message) {
     // A closed channel means the client is gone; the loop notices on its next receive.
     let _ = conn.sender.send(msg);
+}
+
+/// A notification's parameters; a note on stderr when they do not fit (the protocol
+/// has no reply for notifications, and silently dropping an edit would leave the
+/// server's text different from the editor's without a trace).
+fn notification_params<P: serde::de::DeserializeOwned>(method: &str, params: Value) -> Option<P> {
+    match serde_json::from_value(params) {
+        Ok(p) => Some(p),
+        Err(e) => {
+            eprintln!("stlc lsp: ignored `{method}`: bad parameters: {e}");
+            None
+        }
+    }
 }
 
 /// Why a request could not be answered.
@@ -171,14 +222,21 @@ fn to_value<T: serde::Serialize>(t: T) -> Answer {
 impl Server<'_> {
     fn run(&mut self) -> Result<Exit, ProtocolError> {
         loop {
-            // Publish once the queue is drained: a burst of edits costs one check.
-            if !self.dirty.is_empty() && self.conn.receiver.is_empty() {
-                self.publish_dirty();
-                continue;
-            }
-            let msg = match self.conn.receiver.recv() {
-                Ok(m) => m,
-                Err(_) => return Ok(Exit::Disconnected),
+            // Messages already queued come first (`recv_deadline` takes them even when
+            // the deadline has passed), so a burst of edits costs one check.
+            let msg = match self.due {
+                Some(due) => match self.conn.receiver.recv_deadline(due) {
+                    Ok(m) => m,
+                    Err(RecvTimeoutError::Timeout) => {
+                        self.publish_dirty();
+                        continue;
+                    }
+                    Err(RecvTimeoutError::Disconnected) => return Ok(Exit::Disconnected),
+                },
+                None => match self.conn.receiver.recv() {
+                    Ok(m) => m,
+                    Err(_) => return Ok(Exit::Disconnected),
+                },
             };
             match msg {
                 Message::Request(req) => self.request(req),
@@ -198,7 +256,12 @@ impl Server<'_> {
                         }
                     }
                 }
-                Message::Response(_) => {}
+                Message::Response(r) => {
+                    eprintln!(
+                        "stlc lsp: ignored a response (id {}): the server sends no requests",
+                        r.id
+                    );
+                }
             }
         }
     }
@@ -266,19 +329,19 @@ impl Server<'_> {
     fn notification(&mut self, n: Notification) {
         match n.method.as_str() {
             "textDocument/didOpen" => {
-                let Ok(p) =
-                    serde_json::from_value::<lsp_types::DidOpenTextDocumentParams>(n.params)
-                else {
+                let Some(p) = notification_params::<lsp_types::DidOpenTextDocumentParams>(
+                    &n.method, n.params,
+                ) else {
                     return;
                 };
                 let d = p.text_document;
                 self.docs.open(d.uri.clone(), d.text, d.version);
-                self.mark_dirty(d.uri);
+                self.mark_dirty(d.uri, false);
             }
             "textDocument/didChange" => {
-                let Ok(p) =
-                    serde_json::from_value::<lsp_types::DidChangeTextDocumentParams>(n.params)
-                else {
+                let Some(p) = notification_params::<lsp_types::DidChangeTextDocumentParams>(
+                    &n.method, n.params,
+                ) else {
                     return;
                 };
                 let uri = p.text_document.uri;
@@ -294,26 +357,31 @@ impl Server<'_> {
                     .docs
                     .change(&uri, p.text_document.version, &p.content_changes)
                 {
-                    self.mark_dirty(uri);
+                    self.mark_dirty(uri, true);
+                } else {
+                    eprintln!(
+                        "stlc lsp: ignored an incremental change to `{}`, which is not open",
+                        uri.as_str()
+                    );
                 }
             }
             "textDocument/didSave" => {
                 // A demo file may have appeared: check again.
-                let Ok(p) =
-                    serde_json::from_value::<lsp_types::DidSaveTextDocumentParams>(n.params)
-                else {
+                let Some(p) = notification_params::<lsp_types::DidSaveTextDocumentParams>(
+                    &n.method, n.params,
+                ) else {
                     return;
                 };
                 if let Some(doc) = self.docs.get_mut(&p.text_document.uri) {
                     let (text, version) = (doc.text.clone(), doc.version);
                     doc.set_text(text, version);
-                    self.mark_dirty(p.text_document.uri);
+                    self.mark_dirty(p.text_document.uri, false);
                 }
             }
             "textDocument/didClose" => {
-                let Ok(p) =
-                    serde_json::from_value::<lsp_types::DidCloseTextDocumentParams>(n.params)
-                else {
+                let Some(p) = notification_params::<lsp_types::DidCloseTextDocumentParams>(
+                    &n.method, n.params,
+                ) else {
                     return;
                 };
                 let uri = p.text_document.uri;
@@ -325,10 +393,19 @@ impl Server<'_> {
         }
     }
 
-    fn mark_dirty(&mut self, uri: Uri) {
+    /// Schedules `uri`'s diagnostics: after the debounce delay for a change (`wait`), at
+    /// once otherwise. Either way the delay restarts, so the documents are checked when
+    /// the last of a burst of changes has settled.
+    fn mark_dirty(&mut self, uri: Uri, wait: bool) {
         if !self.dirty.contains(&uri) {
             self.dirty.push(uri);
         }
+        let delay = if wait {
+            self.opts.debounce
+        } else {
+            Duration::ZERO
+        };
+        self.due = Some(Instant::now() + delay);
     }
 
     fn publish(&self, uri: Uri, diagnostics: Vec<lsp_types::Diagnostic>, version: Option<i32>) {
@@ -344,19 +421,22 @@ impl Server<'_> {
     }
 
     fn publish_dirty(&mut self) {
+        self.due = None;
         let related = self.caps.related_information;
+        let max = self.opts.max_diagnostics;
         for uri in std::mem::take(&mut self.dirty) {
             let Some(doc) = self.docs.get_mut(&uri) else {
                 continue;
             };
             let r = catch_unwind(AssertUnwindSafe(|| {
                 doc.analysis();
-                let diags = diagnostics::all(
+                let diags = diagnostics::published(
                     &doc_analysis(doc).check.diagnostics,
                     &uri,
                     &doc.text,
                     &doc.index,
                     related,
+                    max,
                 );
                 (diags, doc.version)
             }));
