@@ -77,6 +77,6 @@ bench-robustness: develop
 	$(PY) benches/robustness.py
 
 # Needs nightly and cargo-fuzz; not part of CI. A minute per target.
-FUZZ_TARGETS ?= check formula trace
+FUZZ_TARGETS ?= check formula trace lsp_framing
 fuzz:
 	cd compiler && for t in $(FUZZ_TARGETS); do cargo +nightly fuzz run $$t -- -max_total_time=60 || exit 1; done

@@ -47,7 +47,13 @@ fn wait_diagnostics(conn: &Connection, version: i64) -> usize {
 
 fn main() {
     let (server, client) = Connection::memory();
-    let handle = std::thread::spawn(move || stlc_compiler::lsp::serve(&server));
+    // No debounce: the benchmark times the check and the publish of each edit, not the
+    // editor-facing delay.
+    let opts = stlc_compiler::lsp::server::Options {
+        debounce: std::time::Duration::ZERO,
+        ..Default::default()
+    };
+    let handle = std::thread::spawn(move || stlc_compiler::lsp::server::serve_with(&server, opts));
     let send = |m: Message| client.sender.send(m).unwrap();
     send(Message::Request(Request::new(
         RequestId::from(1),
