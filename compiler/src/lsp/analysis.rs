@@ -7,8 +7,7 @@ use std::path::Path;
 use stlc_grammar as g;
 
 use crate::check::{check_source, CheckOutput};
-use crate::diagnostic::Sink;
-use crate::envs::{self, EnvSchema};
+use crate::envs::EnvSchema;
 use crate::hir;
 
 use super::index::Index;
@@ -23,11 +22,14 @@ pub struct Analysis {
 }
 
 impl Analysis {
+    /// One pass of the compiler's checker, as `stlc check` runs it: its diagnostics, the
+    /// tree it read (completed at the end of input when the text stops early) and the
+    /// parts of the task that checked. The server has no front end of its own.
     pub fn new(src: &str, base_dir: Option<&Path>) -> Analysis {
-        let check = check_source(src, base_dir);
-        let file = tolerant_parse(src);
+        let mut check = check_source(src, base_dir);
+        let file = std::mem::take(&mut check.tree);
         let index = Index::new(&file);
-        let env = env_schema(&file);
+        let env = check.partial.env.clone();
         Analysis {
             check,
             file,
@@ -40,64 +42,4 @@ impl Analysis {
     pub fn task(&self) -> Option<&hir::Task> {
         self.check.task.as_ref()
     }
-}
-
-/// The syntax tree for hovers and navigation. A file being typed often lacks its closing
-/// brackets (`task t { ... spec s = always (d <` at the end), and then the parser has no
-/// task to give back; parsing again with the missing closers appended recovers the
-/// declarations before the cursor. The spans all lie in the original text.
-pub fn tolerant_parse(src: &str) -> g::File {
-    let parsed = g::parse_file(src);
-    let eof = parsed
-        .errors
-        .iter()
-        .any(|e| matches!(e, g::SyntaxError::UnexpectedEof { .. }));
-    if !parsed.tree.tasks.is_empty() && !eof {
-        return parsed.tree;
-    }
-    let (tokens, _) = g::lexer::lex(src);
-    let mut open = Vec::new();
-    for (_, t, _) in &tokens {
-        match t {
-            g::Tok::LBrace => open.push('}'),
-            g::Tok::LParen => open.push(')'),
-            g::Tok::LBracket => open.push(']'),
-            g::Tok::RBrace | g::Tok::RParen | g::Tok::RBracket => {
-                open.pop();
-            }
-            _ => {}
-        }
-    }
-    if open.is_empty() {
-        return parsed.tree;
-    }
-    let mut repaired = String::with_capacity(src.len() + open.len() + 1);
-    repaired.push_str(src);
-    repaired.push('\n');
-    repaired.extend(open.iter().rev());
-    let again = g::parse_file(&repaired);
-    if again.tree.tasks.len() >= parsed.tree.tasks.len() {
-        again.tree
-    } else {
-        parsed.tree
-    }
-}
-
-/// The schema of the first task's `env` declaration, when its kind and id are known.
-/// Invalid options are ignored (their diagnostics come from the checker).
-pub fn env_schema(file: &g::File) -> Option<EnvSchema> {
-    let task = file.tasks.first()?;
-    let env = task.items.iter().find_map(|i| match i {
-        g::Item::Env(e) => Some(e),
-        _ => None,
-    })?;
-    let family = envs::family(&env.kind.name)?;
-    let id = env.id.as_ref()?;
-    if !family.ids.contains(&id.value.as_str()) {
-        return None;
-    }
-    let mut sink = Sink::default();
-    let settings = crate::config::check_entries(&env.options, family.options, "", &mut sink);
-    let lookup = |k: &str| settings.get(k).map(|s| s.value.clone());
-    Some((family.build)(&id.value, &lookup))
 }

@@ -285,7 +285,7 @@ fn spec(a: &Analysis, src: &str, d: usize) -> String {
             );
         }
         // The file has errors elsewhere: check this spec on its own.
-        None => match checked::spec(&a.file, a.env.as_ref(), &decl.name) {
+        None => match checked::spec(&a.check, &decl.name) {
             Some(c) => {
                 let _ = write!(
                     o,
