@@ -252,6 +252,16 @@ pub enum Statistic {
     Mean,
 }
 
+impl Statistic {
+    pub fn name(self) -> &'static str {
+        match self {
+            Statistic::Min => "min",
+            Statistic::Max => "max",
+            Statistic::Mean => "mean",
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FrontierUpdate {
     Replace,

@@ -180,7 +180,33 @@ fn frontier(f: FrontierUpdate) -> String {
     match f {
         FrontierUpdate::Replace => "replace".into(),
         FrontierUpdate::NaiveMerge => "naive_merge".into(),
-        FrontierUpdate::Merge(s) => format!("merge({})", format!("{s:?}").to_lowercase()),
+        FrontierUpdate::Merge(s) => format!("merge({})", s.name()),
+    }
+}
+
+// Settings with structure go to JSON (and so to Python) as objects, never as their
+// source text to be parsed back: `{"kind": "mlp", "hidden": [200, 200]}`.
+
+fn frontier_json(f: FrontierUpdate) -> serde_json::Value {
+    match f {
+        FrontierUpdate::Replace => json!({ "kind": "replace" }),
+        FrontierUpdate::NaiveMerge => json!({ "kind": "naive_merge" }),
+        FrontierUpdate::Merge(s) => json!({ "kind": "merge", "statistic": s.name() }),
+    }
+}
+
+fn model_json(m: &RewardModel) -> serde_json::Value {
+    match m {
+        RewardModel::Gp => json!({ "kind": "gp" }),
+        RewardModel::Mlp(hidden) => json!({ "kind": "mlp", "hidden": hidden }),
+    }
+}
+
+fn source_json(s: &DemoSource) -> serde_json::Value {
+    match s {
+        DemoSource::Expert => json!({ "kind": "expert" }),
+        DemoSource::Scripted => json!({ "kind": "scripted" }),
+        DemoSource::File(p) => json!({ "kind": "file", "path": p.display().to_string() }),
     }
 }
 
@@ -286,8 +312,8 @@ pub fn text(task: &Task) -> String {
         "    net {:?}, lr {}, gamma {}, batch {}, tau {}, learning_starts {}",
         l.net, l.lr, l.gamma, l.batch, l.tau, l.learning_starts
     );
-    let _ = writeln!(o, "    PGA lambda {}, bonus {}, frontier {} (|F| = {}, |C| = {}), delta {}, {:?} normalisation",
-        l.pga_lambda, l.pga_bonus, frontier(l.frontier), l.frontier_size, l.candidate_size, l.delta, l.normalize);
+    let _ = writeln!(o, "    PGA lambda {}, bonus {}, frontier {} (|F| = {}, |C| = {}), delta {}, {} normalisation",
+        l.pga_lambda, l.pga_bonus, frontier(l.frontier), l.frontier_size, l.candidate_size, l.delta, l.normalize.name());
     let _ = writeln!(
         o,
         "    evaluation: {} episodes × seeds {:?}",
@@ -342,7 +368,7 @@ pub fn json(task: &Task) -> serde_json::Value {
             "scale_inferred": spec.scale_inferred,
         })).collect::<Vec<_>>(),
         "demos": {
-            "source": source(&task.demos.source),
+            "source": source_json(&task.demos.source),
             "count": task.demos.count,
             "successful": task.demos.successful,
             "expert_steps": task.demos.expert_steps,
@@ -350,7 +376,7 @@ pub fn json(task: &Task) -> serde_json::Value {
             "path": task.demos.path.display().to_string(),
         },
         "reward": {
-            "model": model(&task.reward.model),
+            "model": model_json(&task.reward.model),
             "range": task.reward.range,
             "inputs": task.reward.inputs,
             "samples": task.reward.samples,
@@ -376,11 +402,11 @@ pub fn json(task: &Task) -> serde_json::Value {
             "ent_coef": task.learn.ent_coef,
             "pga_lambda": task.learn.pga_lambda,
             "pga_bonus": task.learn.pga_bonus,
-            "frontier": frontier(task.learn.frontier),
+            "frontier": frontier_json(task.learn.frontier),
             "frontier_size": task.learn.frontier_size,
             "candidate_size": task.learn.candidate_size,
             "delta": task.learn.delta,
-            "normalize": format!("{:?}", task.learn.normalize).to_lowercase(),
+            "normalize": task.learn.normalize.name(),
             "tolerance": task.learn.tolerance,
             "convergence": task.learn.convergence,
             "normalize_obs": task.learn.normalize_obs,

@@ -128,7 +128,10 @@ fn show_and_explain() {
     assert!(s.contains(&line), "{line}\n{s}");
     let out = stlc(&["show", "--format", "json", "tasks/door.task"]);
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(doc["learn"]["frontier"], "merge(mean)");
+    assert_eq!(
+        doc["learn"]["frontier"],
+        serde_json::json!({"kind": "merge", "statistic": "mean"})
+    );
     assert_eq!(doc["env"]["action"]["size"], 7);
     let out = stlc(&["explain", "E0064"]);
     assert!(text(&out.stdout).contains("HER"));
@@ -295,9 +298,15 @@ fn overrides_change_the_effective_config() {
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["learn"]["timesteps"], 10000);
-    assert_eq!(doc["learn"]["frontier"], "merge(min)");
+    assert_eq!(
+        doc["learn"]["frontier"],
+        serde_json::json!({"kind": "merge", "statistic": "min"})
+    );
     assert_eq!(doc["learn"]["net"], serde_json::json!([16, 16]));
-    assert_eq!(doc["reward"]["model"], "mlp[8]");
+    assert_eq!(
+        doc["reward"]["model"],
+        serde_json::json!({"kind": "mlp", "hidden": [8]})
+    );
     assert_eq!(doc["reward"]["form"], "offset");
     assert_eq!(doc["reward"]["features"], "inputs");
     assert_eq!(doc["env"]["options"]["reward_type"], "dense");

@@ -67,9 +67,68 @@ class Spec:
     scale_inferred: bool
 
 
+@dataclass(frozen=True, eq=False)
+class _Setting:
+    """A setting with structure, as the compiler hands it over (a JSON object, never
+    source text to parse back). It prints, and compares equal to, the way it is written in
+    a task file, so `task.learn.frontier == "merge(mean)"` reads naturally."""
+
+    def __str__(self) -> str:  # pragma: no cover - every subclass defines it
+        raise NotImplementedError
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, str):
+            return str(self).replace(" ", "") == other.replace(" ", "")
+        if type(other) is type(self):
+            return self.__dict__ == other.__dict__
+        return NotImplemented
+
+    def __hash__(self) -> int:
+        return hash(str(self))
+
+
+@dataclass(frozen=True, eq=False)
+class RewardModelSpec(_Setting):
+    """`reward.model`: `kind` is "mlp" (with its `hidden` layer sizes) or "gp"."""
+
+    kind: str
+    hidden: tuple[int, ...] = ()
+
+    def __str__(self) -> str:
+        return f"mlp[{', '.join(map(str, self.hidden))}]" if self.kind == "mlp" else self.kind
+
+
+@dataclass(frozen=True, eq=False)
+class DemoSource(_Setting):
+    """`demos.source`: `kind` is "expert", "scripted" or "file" (with its resolved `path`)."""
+
+    kind: str
+    path: str | None = None
+
+    def __str__(self) -> str:
+        return f'file("{self.path}")' if self.kind == "file" else self.kind
+
+
+@dataclass(frozen=True, eq=False)
+class FrontierUpdate(_Setting):
+    """`learn.frontier`: `kind` is "replace", "naive_merge" or "merge" (with its `statistic`,
+    "min", "max" or "mean")."""
+
+    kind: str
+    statistic: str | None = None
+
+    def __str__(self) -> str:
+        return f"merge({self.statistic})" if self.kind == "merge" else self.kind
+
+
+def _setting(cls: type[Any], doc: Mapping[str, Any]) -> Any:
+    fields = {k: (tuple(v) if isinstance(v, list) else v) for k, v in doc.items()}
+    return cls(**fields)
+
+
 @dataclass(frozen=True)
 class DemosConfig:
-    source: str
+    source: DemoSource
     count: int
     successful: int
     expert_steps: int
@@ -81,7 +140,7 @@ class DemosConfig:
 
 @dataclass(frozen=True)
 class RewardConfig:
-    model: str
+    model: RewardModelSpec
     range: float
     inputs: tuple[str, ...]
     samples: int
@@ -111,7 +170,7 @@ class LearnConfig:
     ent_coef: float
     pga_lambda: float
     pga_bonus: float
-    frontier: str
+    frontier: FrontierUpdate
     frontier_size: int
     candidate_size: int
     delta: float
@@ -310,11 +369,16 @@ class Task:
         )
         dm = d["demos"]
         self.demos = DemosConfig(
-            dm["source"], dm["count"], dm["successful"], dm["expert_steps"], dm["seed"], dm["path"]
+            _setting(DemoSource, dm["source"]),
+            dm["count"],
+            dm["successful"],
+            dm["expert_steps"],
+            dm["seed"],
+            dm["path"],
         )
         r = d["reward"]
         self.reward = RewardConfig(
-            r["model"],
+            _setting(RewardModelSpec, r["model"]),
             r["range"],
             tuple(r["inputs"]),
             r["samples"],
@@ -327,6 +391,7 @@ class Task:
         lr = dict(d["learn"])
         lr["net"] = tuple(lr["net"])
         lr["eval_seeds"] = tuple(lr["eval_seeds"])
+        lr["frontier"] = _setting(FrontierUpdate, lr["frontier"])
         self.learn = LearnConfig(**lr)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:

@@ -10,6 +10,16 @@ pub enum Normalization {
     Linear,
 }
 
+impl Normalization {
+    /// The setting's value as written (`learn.normalize = tanh`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Normalization::Tanh => "tanh",
+            Normalization::Linear => "linear",
+        }
+    }
+}
+
 /// ρ̃ = normalised ρ. `scale > 0` and `delta > 0`; the sign is preserved and 0 ↦ 0.
 pub fn normalize(rho: f64, scale: f64, delta: f64, how: Normalization) -> f64 {
     match how {

@@ -301,8 +301,9 @@ def test_make_reward_model() -> None:
     assert isinstance(door, MLPReward) and door.hidden == (16, 16, 16)
     gp = make_reward_model(stlc.load(ROOT / "tasks/pick_place.task"))
     assert isinstance(gp, GPReward) and gp.range == 3.0 and gp.max_points == 2000
-    other = types.SimpleNamespace(reward=dataclasses.replace(REACH.reward, model="svm"))
-    with pytest.raises(ValueError, match="unknown reward model 'svm'"):
+    svm = stlc.task.RewardModelSpec("svm")
+    other = types.SimpleNamespace(reward=dataclasses.replace(REACH.reward, model=svm))
+    with pytest.raises(ValueError, match="unknown reward model"):
         make_reward_model(other)  # type: ignore[arg-type]
 
 

@@ -55,7 +55,7 @@ def _demos_for(task: Any, log: Any) -> tuple[list[Any], Path | None]:
     from .episode import load_episodes, sidecar
 
     path = Path(getattr(task.demos, "path", "") or "")
-    named = demos_mod._file_source(str(task.demos.source)) is not None
+    named = demos_mod._file_source(task.demos.source) is not None
     if named:
         if not path.is_file():
             raise FileNotFoundError(f"the demonstration file {str(path)!r} the task names does not exist")

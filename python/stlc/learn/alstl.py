@@ -424,11 +424,13 @@ def _record_resume(rd: RunDir, task: Any, after: int, overrides: Sequence[str]) 
     rd.write_json(rd.root / "config.json", cfg)
 
 
+# A `file("...")` source as written in task text (the run's copy of the task is rewritten
+# to point at its own demos.npz).
 _FILE_SOURCE = re.compile(r'file\(\s*"(?:[^"\\]|\\.)*"\s*\)')
 
 
 def _file_source(task: Any) -> bool:
-    return bool(_FILE_SOURCE.fullmatch(str(task.demos.source).strip()))
+    return bool(task.demos.source.kind == "file")
 
 
 def _own_demos(task_source: str, config: dict[str, Any]) -> tuple[str, dict[str, Any]]:

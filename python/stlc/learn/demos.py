@@ -72,9 +72,14 @@ def default_demos_path(task: Any) -> Path:
     return _task_dir(task) / "demos" / f"{stem}.npz"
 
 
-def _file_source(source: str) -> Path | None:
-    """`file("x.npz")` (as `task.demos.source` spells it) -> the path; None otherwise."""
-    m = re.fullmatch(r'file\("(.*)"\)', source.strip())
+def _file_source(source: Any) -> Path | None:
+    """The file a demonstration source names: a task's `demos.source` (a
+    `stlc.task.DemoSource` of kind "file", its path resolved by the compiler), or the
+    spelling `file("x.npz")` a caller passes as `source=`; None for the other sources."""
+    kind = getattr(source, "kind", None)
+    if kind is not None:
+        return Path(source.path) if kind == "file" and source.path else None
+    m = re.fullmatch(r'file\("(.*)"\)', str(source).strip())
     return Path(m.group(1)) if m else None
 
 
@@ -143,7 +148,8 @@ def generate_demos(
     expert's training to stderr; a callable gets those lines instead."""
     say = _reporter(progress)
     cfg = task.demos
-    src = str(cfg.source if source is None else source)
+    given = cfg.source if source is None else source
+    src = str(given)
     count = int(cfg.count if count is None else count)
     # A smaller count than the task's keeps as many successes as still fit.
     successful = int(min(cfg.successful, count) if successful is None else successful)
@@ -151,10 +157,7 @@ def generate_demos(
     expert_steps = int(cfg.expert_steps if expert_steps is None else expert_steps)
     if count < 1 or not 0 <= successful <= count:
         raise ValueError(f"need 0 <= successful <= count and count >= 1, got {successful} of {count}")
-    recorded = _file_source(src)
-    if recorded is not None and src == str(cfg.source) and getattr(cfg, "path", None):
-        # The task resolved the path against its own directory; as spelled, it is relative.
-        recorded = Path(cfg.path)
+    recorded = _file_source(given)
     if recorded is not None:
         named, prov = read_demos(recorded, task)
         differs = demos_mismatch(task, named, prov, recorded=True)
@@ -485,7 +488,7 @@ def main_demos(argv: list[str], out: TextIO | None = None) -> int:
         # Before generating (Door takes a minute, the RL expert hours), not after.
         check_file(path, "--out" if args.out is not None else "demos.path")
         source = args.source
-        if source is None and _file_source(str(task.demos.source)) is not None:
+        if source is None and _file_source(task.demos.source) is not None:
             source = "expert"  # regenerating a task that points at a file: its RL expert
         episodes, prov = generate_demos(
             task,

@@ -15,7 +15,6 @@ torch and gpytorch are imported when a model is fitted.
 from __future__ import annotations
 
 import json
-import re
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -802,18 +801,13 @@ def load_reward_model(path: str | Path) -> RewardModel:
     return RewardModel.load(path)
 
 
-_MLP = re.compile(r"^\s*mlp\s*\[\s*(\d+(?:\s*,\s*\d+)*)\s*,?\s*\]\s*$")
-
-
 def make_reward_model(task: Task, seed: int = 0) -> RewardModel:
     """The reward model `task.reward.model` names (`mlp[h1, ...]` or `gp`), unfitted, with
     the task's range, epochs (the GP's Adam iterations) and lr (MLP only; see GPReward)."""
-    spec = str(task.reward.model)
+    spec = task.reward.model
     cfg = task.reward
-    if spec.strip() == "gp":
+    if spec.kind == "gp":
         return GPReward(cfg.range, iterations=cfg.epochs, seed=seed)
-    match = _MLP.match(spec)
-    if match:
-        hidden = [int(h) for h in match.group(1).split(",")]
-        return MLPReward(hidden, cfg.range, epochs=cfg.epochs, lr=cfg.lr, seed=seed)
+    if spec.kind == "mlp":
+        return MLPReward(list(spec.hidden), cfg.range, epochs=cfg.epochs, lr=cfg.lr, seed=seed)
     raise ValueError(f"unknown reward model {spec!r}: expected `mlp[h1, h2, ...]` or `gp`")
