@@ -4,6 +4,7 @@
 
 pub mod bindings;
 pub mod check;
+pub mod cli_args;
 pub mod codes;
 pub mod config;
 pub mod diagnostic;

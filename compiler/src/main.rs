@@ -4,13 +4,13 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use codespan_reporting::term::termcolor::{ColorChoice, StandardStream};
 use serde_json::json;
 
 use stlc_compiler::{
-    check_path_with, check_source_with, codes::Code, envs, render, show, CheckOutput, Overrides,
-    Severity, SourceFile,
+    check_path_with, check_source_with, cli_args, codes::Code, envs, render, show, CheckOutput,
+    Overrides, Severity, SourceFile,
 };
 
 mod console;
@@ -47,14 +47,6 @@ enum Color {
     Auto,
     Always,
     Never,
-}
-
-#[derive(Copy, Clone, PartialEq, Eq, ValueEnum)]
-enum DemoSourceArg {
-    /// The environment's scripted controller.
-    Scripted,
-    /// An RL expert trained on the environment's dense reward.
-    Expert,
 }
 
 #[derive(Subcommand)]
@@ -107,77 +99,6 @@ enum Command {
         #[arg(long = "set", value_name = "BLOCK.KEY=VALUE")]
         set: Vec<String>,
     },
-    /// Learn a reward and a policy for a task with AL-STL.
-    ///
-    /// Checks the task (with the --set overrides) and reports its mistakes like `stlc
-    /// check`; when it checks, runs `python -m stlc.learn run` with the arguments exactly
-    /// as given. The Python interpreter is $STLC_PYTHON, else python3 or python next to
-    /// this stlc (as installed in .venv/bin), else python3 on PATH. Exit code: Python's;
-    /// 1 when the task does not check, 2 for usage errors or when no Python with the stlc
-    /// module can be found (`make quickstart` installs it).
-    #[command(after_help = "Further flags are passed to `python -m stlc.learn run` unchanged.")]
-    Run {
-        /// The task file (with --resume: the run directory's own copy).
-        #[arg(required_unless_present = "resume")]
-        task: Option<PathBuf>,
-        /// The run directory: checkpoints, logs, the learned reward and policy.
-        #[arg(long, value_name = "DIR")]
-        out: Option<PathBuf>,
-        /// Override a setting (`block.key=value`, as for `stlc check`). Repeatable.
-        #[arg(long = "set", value_name = "BLOCK.KEY=VALUE")]
-        set: Vec<String>,
-        /// Training seed (default: `learn.seed`).
-        #[arg(long, value_name = "N")]
-        seed: Option<u64>,
-        /// Continue an interrupted run from its directory.
-        #[arg(long, value_name = "DIR")]
-        resume: Option<PathBuf>,
-        /// No progress bar (the default when stderr is not a terminal).
-        #[arg(long)]
-        no_progress: bool,
-        /// Further arguments for `python -m stlc.learn run`, passed through unchanged.
-        #[arg(
-            trailing_var_arg = true,
-            allow_hyphen_values = true,
-            value_name = "ARGS",
-            hide = true
-        )]
-        rest: Vec<std::ffi::OsString>,
-    },
-    /// Generate a task's demonstration set (scripted controller or RL expert).
-    ///
-    /// Checks the task (with the --set overrides) like `stlc check`; when it checks, runs
-    /// `python -m stlc.learn demos` with the arguments exactly as given (the interpreter
-    /// is found as for `stlc run`). The set is written to `demos.path` (default
-    /// demos/<task file name>.npz next to the task file) unless --out says otherwise.
-    #[command(after_help = "Further flags are passed to `python -m stlc.learn demos` unchanged.")]
-    Demos {
-        /// The task file.
-        task: PathBuf,
-        /// Number of demonstrations (default: `demos.count`).
-        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
-        count: Option<u64>,
-        /// Where to write the set (default: `demos.path`).
-        #[arg(long, value_name = "FILE")]
-        out: Option<PathBuf>,
-        /// Who demonstrates (default: `demos.source`).
-        #[arg(long, value_enum)]
-        source: Option<DemoSourceArg>,
-        /// Seed for generating (default: `demos.seed`).
-        #[arg(long, value_name = "N")]
-        seed: Option<u64>,
-        /// Override a setting (`block.key=value`, as for `stlc check`). Repeatable.
-        #[arg(long = "set", value_name = "BLOCK.KEY=VALUE")]
-        set: Vec<String>,
-        /// Further arguments for `python -m stlc.learn demos`, passed through unchanged.
-        #[arg(
-            trailing_var_arg = true,
-            allow_hyphen_values = true,
-            value_name = "ARGS",
-            hide = true
-        )]
-        rest: Vec<std::ffi::OsString>,
-    },
     /// Explain a diagnostic code (`stlc explain E0023`), list all codes, or list the
     /// built-in environments (`stlc explain envs`).
     Explain { code: Option<String> },
@@ -202,10 +123,73 @@ const EXIT_ERRORS: u8 = 1;
 const EXIT_USAGE: u8 = 2;
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let code = run(cli);
+    // `run` and `demos` hand over to Python: their arguments are declared once, in
+    // `stlc_compiler::cli_args`, for clap here and argparse there.
+    let mut command = Cli::command();
+    for spec in cli_args::COMMANDS {
+        command = command.subcommand(handover_command(spec));
+    }
+    let matches = command.get_matches();
+    let code = match matches.subcommand() {
+        Some(("run", m)) => match (m.get_one::<PathBuf>("task"), m.get_one::<PathBuf>("resume")) {
+            (Some(task), _) => learn("run", task),
+            // A resumed run goes on with the task file saved in its directory.
+            (None, Some(dir)) => learn("run", &dir.join("task.task")),
+            (None, None) => EXIT_USAGE, // clap requires one of them
+        },
+        Some(("demos", m)) => match m.get_one::<PathBuf>("task") {
+            Some(task) => learn("demos", task),
+            None => EXIT_USAGE,
+        },
+        _ => match Cli::from_arg_matches(&matches) {
+            Ok(cli) => run(cli),
+            Err(e) => e.exit(),
+        },
+    };
     console::flush_out();
     ExitCode::from(code)
+}
+
+/// A clap subcommand from its table in [`cli_args`].
+fn handover_command(spec: &'static cli_args::CommandSpec) -> clap::Command {
+    use clap::{Arg, ArgAction};
+    use cli_args::ArgValue;
+    let mut c = clap::Command::new(spec.name)
+        .about(spec.about)
+        .after_help(format!(
+            "Checks the task (with the --set overrides) like `stlc check`; when it checks, runs \
+         `python -m stlc.learn {}` with the arguments exactly as given. The interpreter is \
+         $STLC_PYTHON, else python3 or python next to this stlc (as installed in .venv/bin), \
+         else python3 on PATH. Exit code: Python's; 1 when the task does not check, 2 for \
+         usage errors or when no Python with the stlc module can be found.",
+            spec.name
+        ));
+    for a in spec.args {
+        let mut arg = Arg::new(a.name).help(a.help);
+        if !a.metavar.is_empty() {
+            arg = arg.value_name(a.metavar);
+        }
+        if a.positional {
+            arg = match a.unless {
+                Some(other) => arg.required_unless_present(other),
+                None => arg.required(true),
+            };
+        } else {
+            arg = arg.long(a.name);
+        }
+        arg = match a.value {
+            ArgValue::Flag => arg.action(ArgAction::SetTrue),
+            ArgValue::Text { repeat: true } => arg.action(ArgAction::Append),
+            ArgValue::Text { repeat: false } => arg,
+            ArgValue::Path => arg.value_parser(clap::value_parser!(PathBuf)),
+            ArgValue::Int { min } => arg.value_parser(clap::value_parser!(i64).range(min..)),
+            ArgValue::Choice(words) => arg.value_parser(clap::builder::PossibleValuesParser::new(
+                words.iter().copied(),
+            )),
+        };
+        c = c.arg(arg);
+    }
+    c
 }
 
 fn run(cli: Cli) -> u8 {
@@ -235,13 +219,6 @@ fn run(cli: Cli) -> u8 {
         Command::Show { file, format, set } => {
             show_task(&file, format, &Overrides::new("--set", set))
         }
-        Command::Run { task, resume, .. } => match (task, resume) {
-            (Some(task), _) => learn("run", &task),
-            // A resumed run goes on with the task file saved in its directory.
-            (None, Some(dir)) => learn("run", &dir.join("task.task")),
-            (None, None) => EXIT_USAGE, // clap requires one of them
-        },
-        Command::Demos { task, .. } => learn("demos", &task),
         Command::Explain { code } => explain(code.as_deref()),
         Command::Lsp { stdio: _ } => stlc_compiler::lsp::run_stdio(),
         Command::Fmt { files, check } => fmt(&files, check),

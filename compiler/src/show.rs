@@ -312,8 +312,17 @@ pub fn text(task: &Task) -> String {
         "    net {:?}, lr {}, gamma {}, batch {}, tau {}, learning_starts {}",
         l.net, l.lr, l.gamma, l.batch, l.tau, l.learning_starts
     );
-    let _ = writeln!(o, "    PGA lambda {}, bonus {}, frontier {} (|F| = {}, |C| = {}), delta {}, {} normalisation",
-        l.pga_lambda, l.pga_bonus, frontier(l.frontier), l.frontier_size, l.candidate_size, l.delta, l.normalize.name());
+    let _ = writeln!(
+        o,
+        "    PGA lambda {}, bonus {}, frontier {} (|F| = {}, |C| = {}), delta {}, {} normalisation",
+        l.pga_lambda,
+        l.pga_bonus,
+        frontier(l.frontier),
+        l.frontier_size,
+        l.candidate_size,
+        l.delta,
+        l.normalize.name()
+    );
     let _ = writeln!(
         o,
         "    evaluation: {} episodes × seeds {:?}",

@@ -543,8 +543,7 @@ fn run_hands_every_argument_to_python_and_returns_its_exit_code() {
             "tasks/door.task",
             "--out",
             "runs/x",
-            "--future-flag",
-            "3",
+            "--no-progress",
             "--set",
             "learn.seed=4",
             "--seed",
@@ -555,14 +554,24 @@ fn run_hands_every_argument_to_python_and_returns_its_exit_code() {
     assert_eq!(out.status.code(), Some(7), "{}", text(&out.stderr));
     assert_eq!(
         text(&out.stdout).trim(),
-        "ARGS: -m stlc.learn run tasks/door.task --out runs/x --future-flag 3 --set learn.seed=4 --seed 1"
+        "ARGS: -m stlc.learn run tasks/door.task --out runs/x --no-progress --set learn.seed=4 --seed 1"
     );
-    // A --set after a flag stlc does not know is still checked.
+    // Every flag is declared (stlc_compiler::cli_args): a misspelt one is a usage error
+    // before Python starts, not something Python finds after the task was checked.
+    let out = stlc_with(
+        &["run", "tasks/door.task", "--sed", "1"],
+        &[("STLC_PYTHON", py.to_str().unwrap())],
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("--sed"), "{}", text(&out.stderr));
+    assert!(out.stdout.is_empty());
+    // Python-side flags of `demos` are declared too, and a bad --set is still checked.
     let out = stlc_with(
         &[
             "demos",
             "tasks/door.task",
-            "--future-flag",
+            "--max-tries",
+            "3",
             "--set",
             "demos.seed=x",
         ],

@@ -748,10 +748,18 @@ fn update_frontier<'py>(
     })
 }
 
+/// `_cli_spec()`: the arguments of `stlc run` / `stlc demos` as JSON, from the table the
+/// CLI builds its own parser from (`stlc_compiler::cli_args`), so each is declared once.
+#[pyfunction]
+fn _cli_spec() -> PyResult<String> {
+    guard(|| Ok(stlc_compiler::cli_args::json().to_string()))
+}
+
 #[pymodule]
 fn _stlc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     guard(|| {
         m.add_function(wrap_pyfunction!(pga, m)?)?;
+        m.add_function(wrap_pyfunction!(_cli_spec, m)?)?;
         m.add_function(wrap_pyfunction!(peglearn, m)?)?;
         m.add_function(wrap_pyfunction!(update_frontier, m)?)?;
         m.add("CompileError", m.py().get_type::<CompileError>())?;

@@ -11,6 +11,7 @@ class CompileError(ValueError):
 class InternalError(RuntimeError):
     """A bug in stlc: a Rust panic caught at the Python boundary."""
 
+def _cli_spec() -> str: ...
 def _panic_for_tests(message: str) -> None: ...
 def _robustness_signal(
     formula: str, names: list[str], arrays: list[np.ndarray], is_bool: list[bool], dt: float

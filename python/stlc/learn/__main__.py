@@ -118,19 +118,9 @@ def _key(setting: str) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="stlc run", description="Learn a reward and a policy with AL-STL.")
-    p.add_argument("task", nargs="?", help="the .task file (not with --resume)")
-    p.add_argument("--out", help="run directory (default runs/<task>-<date>)")
-    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--seed", type=int)
-    p.add_argument(
-        "--resume",
-        metavar="DIR",
-        help="continue the run in DIR from its last finished cycle; "
-        f"only {' and '.join(RESUMABLE)} may be changed (--set), to extend it",
-    )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    return p
+    from .cli import parser
+
+    return parser("run")
 
 
 def cmd_run(argv: Sequence[str]) -> int:
@@ -142,7 +132,7 @@ def cmd_run(argv: Sequence[str]) -> int:
     from .alstl import config_doc, run
     from .writable import check_dir
 
-    task = load_task(args.task, args.sets)
+    task = load_task(args.task, args.set)
     out = Path(args.out) if args.out else Path("runs") / f"{task.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     # Before the demonstrations are made and the env is built, not after.
     check_dir(out, "--out" if args.out else "the run directory")
@@ -150,7 +140,7 @@ def cmd_run(argv: Sequence[str]) -> int:
 
     RunDir(out).check_new()
     demos, demos_path = _demos_for(task, print)
-    doc = config_doc(task, args.sets)
+    doc = config_doc(task, args.set)
     try:
         run(
             task,
@@ -188,7 +178,7 @@ def _resume(args: Any) -> int:
             f"{rd.root} holds no complete run (no config.json: it stopped while it was being set up); "
             f"start it again with stlc run TASK --out {rd.root}"
         )
-    for s in args.sets:
+    for s in args.set:
         if _key(s) not in RESUMABLE:
             raise UsageError(
                 f"--set {s}: `{_key(s)}` cannot change when a run is resumed (only "
@@ -198,7 +188,7 @@ def _resume(args: Any) -> int:
     seed = cfg.get("seed")
     if args.seed is not None and seed is not None and args.seed != seed:
         raise UsageError(f"--seed {args.seed}: the run in {rd.root} has seed {seed}, which a resume keeps")
-    task = load_task(rd.root / "task.task", [*cfg.get("overrides", []), *args.sets])
+    task = load_task(rd.root / "task.task", [*cfg.get("overrides", []), *args.set])
     demos_file = rd.root / "demos.npz"
     try:
         demos, _ = load_episodes(demos_file)
@@ -215,7 +205,7 @@ def _resume(args: Any) -> int:
             seed=seed if seed is None else int(seed),
             resume=True,
             progress=_progress(args),
-            resume_overrides=args.sets,
+            resume_overrides=args.set,
         )
     except KeyboardInterrupt:
         return _interrupted(rd.root)

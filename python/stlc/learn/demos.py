@@ -441,28 +441,9 @@ def _num(v: Any) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m stlc.learn demos",
-        description="Generate a task's demonstrations (exactly SUCCESSFUL of COUNT succeed) "
-        "and write them as .npz + .json.",
-    )
-    p.add_argument("task", help="the .task file")
-    p.add_argument("--count", type=int, help="number of demonstrations (default: the task's demos.count)")
-    p.add_argument("--successful", type=int, help="how many succeed (default: demos.successful)")
-    p.add_argument("--out", type=Path, help="output .npz (default: the task's demos path)")
-    p.add_argument("--source", choices=SOURCES, help="scripted or RL expert (default: demos.source)")
-    p.add_argument("--seed", type=int, help="first seed (default: demos.seed)")
-    p.add_argument("--expert-steps", type=int, help="RL expert training steps (default: demos.expert_steps)")
-    p.add_argument("--max-tries", type=int, help="give up after this many rollouts (default: 10 count + 10)")
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="BLOCK.KEY=VALUE",
-        help="override a setting of the task, as `stlc check --set` (repeatable)",
-    )
-    p.add_argument("--quiet", action="store_true", help="only the demo lines and the summary")
-    return p
+    from .cli import parser
+
+    return parser("demos", prog="python -m stlc.learn demos")
 
 
 def main_demos(argv: list[str], out: TextIO | None = None) -> int:
