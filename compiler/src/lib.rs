@@ -3,6 +3,7 @@
 //! the Python module.
 
 pub mod bindings;
+pub mod builtins;
 pub mod check;
 pub mod codes;
 pub mod config;

@@ -11,6 +11,7 @@ use stlc_grammar::{
     BinaryOp, Bound, BoundValue, Expr, ExprKind, Interval, LogicOp, Span, TemporalOp, UnaryOp,
 };
 
+use crate::builtins::{self, Allowed, Builtin};
 use crate::codes::Code;
 use crate::diagnostic::{Diagnostic, Sink};
 use crate::envs::EnvSchema;
@@ -61,8 +62,6 @@ pub struct Scope<'a> {
     pub used: &'a mut [bool],
     pub sink: &'a mut Sink,
 }
-
-const FUNCTIONS: &[&str] = &["abs", "min", "max", "norm", "dot", "first_time"];
 
 impl Scope<'_> {
     fn err(&mut self, d: Diagnostic) -> Checked {
@@ -311,7 +310,7 @@ impl Scope<'_> {
                 self.env.map_or("", |e| e.id.as_str()),
                 field.ty
             ));
-        } else if FUNCTIONS.contains(&name) {
+        } else if builtins::lookup(name).is_some() {
             d = d.with_hint(format!("`{name}` is a function: `{name}(...)`"));
         }
         self.err(d)
@@ -427,43 +426,42 @@ impl Scope<'_> {
     }
 
     fn call(&mut self, name: &str, name_span: Span, args: &[Expr], span: Span) -> Checked {
-        let arity_err = |this: &mut Self, expected: &str| {
-            this.err(
+        let Some(function) = builtins::lookup(name) else {
+            return self.unknown_function(name, name_span);
+        };
+        if !function.arity.accepts(args.len()) {
+            return self.err(
                 Diagnostic::error(
                     Code::Arity,
                     span,
-                    format!("`{name}` takes {expected}, found {}", args.len()),
+                    format!(
+                        "`{name}` takes {}, found {}",
+                        function.arguments,
+                        args.len()
+                    ),
                 )
                 .with_label("wrong number of arguments"),
-            )
-        };
-        match name {
-            "first_time" => {
-                if args.len() != 1 {
-                    return arity_err(self, "one formula");
-                }
-                if let Mode::Binding { .. } = self.mode {
-                    self.no_temporal_in_binding(span, "first_time");
-                    return Checked::Error;
-                }
-                match self.formula(&args[0]) {
-                    Some(f) => Checked::Term(Term::FirstTime(Box::new(f)), Ty::Time),
-                    None => Checked::Error,
-                }
+            );
+        }
+        if function.allowed == Allowed::SpecsOnly {
+            if let Mode::Binding { .. } = self.mode {
+                self.no_temporal_in_binding(span, name);
+                return Checked::Error;
             }
-            "abs" => {
-                if args.len() != 1 {
-                    return arity_err(self, "one argument");
-                }
+        }
+        // The table fixed the name, the arity and the place; what is left is the typing.
+        match function.builtin {
+            Builtin::FirstTime => match self.formula(&args[0]) {
+                Some(f) => Checked::Term(Term::FirstTime(Box::new(f)), Ty::Time),
+                None => Checked::Error,
+            },
+            Builtin::Abs => {
                 let Some((t, ty)) = self.scalar_arg(&args[0], name) else {
                     return Checked::Error;
                 };
                 Checked::Term(Term::Abs(Box::new(t)), ty)
             }
-            "min" | "max" => {
-                if args.len() < 2 {
-                    return arity_err(self, "at least two arguments");
-                }
+            Builtin::Min | Builtin::Max => {
                 let mut terms = Vec::new();
                 let mut tys = Vec::new();
                 for a in args {
@@ -476,17 +474,14 @@ impl Scope<'_> {
                 let Some(ty) = self.unify_scalarish(&tys, name) else {
                     return Checked::Error;
                 };
-                let t = if name == "min" {
+                let t = if function.builtin == Builtin::Min {
                     Term::Min(terms)
                 } else {
                     Term::Max(terms)
                 };
                 Checked::Term(t, ty)
             }
-            "norm" => {
-                if args.len() != 1 {
-                    return arity_err(self, "one vector");
-                }
+            Builtin::Norm => {
                 let Some((t, ty)) = self.term(&args[0], "`norm`") else {
                     return Checked::Error;
                 };
@@ -504,10 +499,7 @@ impl Scope<'_> {
                     ),
                 }
             }
-            "dot" => {
-                if args.len() != 2 {
-                    return arity_err(self, "two vectors");
-                }
+            Builtin::Dot => {
                 let a = self.term(&args[0], "`dot`");
                 let b = self.term(&args[1], "`dot`");
                 let (Some((ta, tya)), Some((tb, tyb))) = (a, b) else {
@@ -546,42 +538,43 @@ impl Scope<'_> {
                     }
                 }
             }
-            _ => {
-                let temporal = [
-                    "always",
-                    "eventually",
-                    "globally",
-                    "finally",
-                    "until",
-                    "next",
-                    "once",
-                    "historically",
-                ];
-                let mut hint = suggest::did_you_mean(name, FUNCTIONS.iter().copied());
-                if hint.is_none() && (name == "globally" || name == "finally") {
-                    hint = Some(format!(
-                        "temporal operators are keywords: `{} (...)`",
-                        if name == "globally" {
-                            "always"
-                        } else {
-                            "eventually"
-                        }
-                    ));
-                } else if hint.is_none() && temporal.contains(&name) {
-                    hint = Some("temporal operators are keywords".to_string());
-                }
-                self.err(
-                    Diagnostic::error(
-                        Code::UnknownFunction,
-                        name_span,
-                        format!("unknown function `{name}`"),
-                    )
-                    .with_label("not a function")
-                    .with_hint_opt(hint)
-                    .with_note("the functions are abs, min, max, norm, dot and first_time"),
-                )
-            }
         }
+    }
+
+    fn unknown_function(&mut self, name: &str, name_span: Span) -> Checked {
+        let temporal = [
+            "always",
+            "eventually",
+            "globally",
+            "finally",
+            "until",
+            "next",
+            "once",
+            "historically",
+        ];
+        let mut hint = suggest::did_you_mean(name, builtins::names());
+        if hint.is_none() && (name == "globally" || name == "finally") {
+            hint = Some(format!(
+                "temporal operators are keywords: `{} (...)`",
+                if name == "globally" {
+                    "always"
+                } else {
+                    "eventually"
+                }
+            ));
+        } else if hint.is_none() && temporal.contains(&name) {
+            hint = Some("temporal operators are keywords".to_string());
+        }
+        self.err(
+            Diagnostic::error(
+                Code::UnknownFunction,
+                name_span,
+                format!("unknown function `{name}`"),
+            )
+            .with_label("not a function")
+            .with_hint_opt(hint)
+            .with_note(format!("the functions are {}", builtins::names_text())),
+        )
     }
 
     /// An argument that must be scalar-like (scalar or time).
@@ -1049,7 +1042,9 @@ fn is_constant(e: &Expr) -> bool {
         ExprKind::Binary(BinaryOp::Add | BinaryOp::Sub | BinaryOp::Mul | BinaryOp::Div, a, b) => {
             is_constant(a) && is_constant(b)
         }
-        ExprKind::Call(f, args) if matches!(f.name.as_str(), "abs" | "min" | "max") => {
+        ExprKind::Call(f, args)
+            if builtins::lookup(&f.name).is_some_and(|f| f.constant_of_constants) =>
+        {
             args.iter().all(is_constant)
         }
         _ => false,

@@ -6,11 +6,12 @@
 
 use stlc_grammar::{lexer, BlockKind, Tok};
 
+use crate::builtins::{self, Allowed};
 use crate::config::{KeySpec, ValueKind, DEMOS_KEYS, LEARN_KEYS, REWARD_KEYS, SPEC_ATTRS};
 use crate::envs;
 
 use super::analysis::Analysis;
-use super::hover::{function_doc, key_doc, keyword_doc};
+use super::hover::{key_doc, keyword_doc};
 
 /// What kind of thing an item is (mapped to LSP completion kinds by the server).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -554,14 +555,15 @@ fn expression(
             out.push(Item::new(*name, ItemKind::Spec).detail("spec"));
         }
     }
-    for f in ["abs", "min", "max", "norm", "dot", "first_time"] {
-        if is_signal && f == "first_time" {
+    for f in builtins::FUNCTIONS {
+        if is_signal && f.allowed == Allowed::SpecsOnly {
             continue;
         }
-        let (sig, doc) = function_doc(f).expect("built-in");
-        let mut it = Item::new(f, ItemKind::Function).detail(sig).doc(doc);
+        let mut it = Item::new(f.name, ItemKind::Function)
+            .detail(f.signature)
+            .doc(f.doc);
         if snippets {
-            it = it.snippet(format!("{f}($1)"));
+            it = it.snippet(format!("{}($1)", f.name));
         }
         out.push(it);
     }

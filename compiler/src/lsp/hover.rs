@@ -7,6 +7,7 @@ use std::fmt::Write;
 
 use stlc_grammar::{lexer, BlockKind, Span, Tok};
 
+use crate::builtins;
 use crate::config::{KeySpec, DEMOS_KEYS, LEARN_KEYS, REWARD_KEYS, SPEC_ATTRS};
 use crate::envs::{self, EnvSchema, FieldSource, ObsField};
 use crate::hir;
@@ -84,8 +85,8 @@ pub fn hover(a: &Analysis, src: &str, offset: usize) -> Option<HoverText> {
         Some(Target::Call(i)) => {
             let c = &ix.calls[i];
             Some(HoverText {
-                markdown: function_doc(&c.name)
-                    .map(|(sig, doc)| format!("```stl\n{sig}\n```\n{doc}"))
+                markdown: builtins::lookup(&c.name)
+                    .map(|f| format!("```stl\n{}\n```\n{}", f.signature, f.doc))
                     .unwrap_or_else(|| format!("`{}`: not a function", c.name)),
                 span: c.span,
             })
@@ -305,19 +306,6 @@ fn spec(a: &Analysis, src: &str, d: usize) -> String {
         let _ = writeln!(o, "\nused by {}", users.join(", "));
     }
     o
-}
-
-/// Signature and doc of a built-in function.
-pub fn function_doc(name: &str) -> Option<(&'static str, &'static str)> {
-    Some(match name {
-        "abs" => ("abs(x) -> scalar | time", "Absolute value of a scalar or a time."),
-        "min" => ("min(x, y, ...) -> scalar | time", "Smallest of two or more scalars (or times and plain numbers)."),
-        "max" => ("max(x, y, ...) -> scalar | time", "Largest of two or more scalars (or times and plain numbers)."),
-        "norm" => ("norm(v: vecN) -> scalar", "Euclidean norm of a vector; on a scalar it is `abs`."),
-        "dot" => ("dot(u: vecN, v: vecN) -> scalar", "Dot product of two vectors of the same width."),
-        "first_time" => ("first_time(φ) -> time", "The first sample at which φ holds (ρ ≥ 0), +∞ when it never does; a constant of the trajectory. Only in specs."),
-        _ => return None,
-    })
 }
 
 /// Docs of the logic and temporal keywords.
