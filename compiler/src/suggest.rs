@@ -1,30 +1,11 @@
 //! "Did you mean" suggestions.
 
-/// Optimal string alignment distance (Damerau–Levenshtein with adjacent swaps), so
-/// `hnige` → `hinge` costs one edit.
+/// Optimal string alignment distance (Levenshtein plus adjacent swaps, each substring
+/// edited at most once), so `hnige` → `hinge` costs one edit. `strsim::osa_distance` is
+/// this metric; `strsim::damerau_levenshtein` is the unrestricted one, which would rank a
+/// few candidates differently from what the hints have always said.
 pub fn edit_distance(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.chars().collect();
-    let b: Vec<char> = b.chars().collect();
-    let (n, m) = (a.len(), b.len());
-    let mut d = vec![vec![0usize; m + 1]; n + 1];
-    for (i, row) in d.iter_mut().enumerate() {
-        row[0] = i;
-    }
-    for (j, cell) in d[0].iter_mut().enumerate() {
-        *cell = j;
-    }
-    for i in 1..=n {
-        for j in 1..=m {
-            let cost = usize::from(a[i - 1] != b[j - 1]);
-            d[i][j] = (d[i - 1][j] + 1)
-                .min(d[i][j - 1] + 1)
-                .min(d[i - 1][j - 1] + cost);
-            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
-                d[i][j] = d[i][j].min(d[i - 2][j - 2] + 1);
-            }
-        }
-    }
-    d[n][m]
+    strsim::osa_distance(a, b)
 }
 
 /// The closest candidate, if it is close enough to be a plausible typo: within a third
@@ -72,6 +53,10 @@ mod tests {
         assert_eq!(edit_distance("hinge", "hnige"), 1);
         assert_eq!(edit_distance("kitten", "sitting"), 3);
         assert_eq!(edit_distance("", "abc"), 3);
+        // Restricted swaps: OSA gives 3 here where unrestricted Damerau–Levenshtein gives 2.
+        assert_eq!(edit_distance("ab", "bca"), 3);
+        // Characters, not bytes.
+        assert_eq!(edit_distance("φ_dist", "ψ_dist"), 1);
     }
 
     #[test]
