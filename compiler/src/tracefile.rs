@@ -271,6 +271,7 @@ pub fn read_npz(bytes: &[u8]) -> Result<TraceData, String> {
     Ok(TraceData { columns, arrays })
 }
 
+#[derive(Debug)]
 struct Npy {
     shape: Vec<usize>,
     /// Row-major.
@@ -321,18 +322,21 @@ fn parse_npy(b: &[u8]) -> Result<Npy, String> {
         .try_fold(1usize, |a, &d| a.checked_mul(d))
         .ok_or_else(too_big)?;
     let body = &b[start + header_len..];
-    let (size, is_bool): (usize, bool) = match descr {
-        "<f8" | "<i8" | "<u8" => (8, false),
-        "<f4" | "<i4" | "<u4" => (4, false),
-        "<i2" | "<u2" => (2, false),
-        "|i1" | "|u1" => (1, false),
-        "|b1" => (1, true),
-        d => {
-            return Err(format!(
-                "unsupported dtype `{d}`; use float64, float32, integers or bool"
-            ))
-        }
+    let unsupported =
+        || format!("unsupported dtype `{descr}`; use float64, float32, integers or bool");
+    // NumPy writes the byte order first: `<` little-endian, `>` big-endian (`astype('>f8')`
+    // or data from a big-endian machine), `|` for single bytes.
+    let (big_endian, kind) = match descr.split_at_checked(1) {
+        Some(("<", k)) => (false, k),
+        Some((">", k)) => (true, k),
+        Some(("|", k)) => (false, k),
+        _ => return Err(unsupported()),
     };
+    let elem = Elem::parse(kind).ok_or_else(unsupported)?;
+    let (size, is_bool) = (elem.size(), elem == Elem::Bool);
+    if size > 1 && descr.starts_with('|') {
+        return Err(unsupported());
+    }
     let bytes = count.checked_mul(size).ok_or_else(too_big)?;
     if body.len() < bytes {
         return Err(format!(
@@ -342,18 +346,7 @@ fn parse_npy(b: &[u8]) -> Result<Npy, String> {
     }
     let mut data: Vec<f64> = body[..bytes]
         .chunks_exact(size)
-        .map(|c| match descr {
-            "<f8" => f64::from_le_bytes(c.try_into().unwrap_or([0; 8])),
-            "<i8" => i64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f64,
-            "<u8" => u64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f64,
-            "<f4" => f32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64,
-            "<i4" => i32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64,
-            "<u4" => u32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64,
-            "<i2" => i16::from_le_bytes(c.try_into().unwrap_or([0; 2])) as f64,
-            "<u2" => u16::from_le_bytes(c.try_into().unwrap_or([0; 2])) as f64,
-            "|i1" => c[0] as i8 as f64,
-            _ => c[0] as f64,
-        })
+        .map(|c| elem.value(c, big_endian))
         .collect();
     if fortran && shape.len() == 2 {
         let (n, k) = (shape[0], shape[1]);
@@ -365,6 +358,75 @@ fn parse_npy(b: &[u8]) -> Result<Npy, String> {
         data,
         is_bool,
     })
+}
+
+/// The element types a trace array may have, by NumPy's type code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Elem {
+    F8,
+    F4,
+    I8,
+    I4,
+    I2,
+    I1,
+    U8,
+    U4,
+    U2,
+    U1,
+    Bool,
+}
+
+impl Elem {
+    fn parse(code: &str) -> Option<Elem> {
+        Some(match code {
+            "f8" => Elem::F8,
+            "f4" => Elem::F4,
+            "i8" => Elem::I8,
+            "i4" => Elem::I4,
+            "i2" => Elem::I2,
+            "i1" => Elem::I1,
+            "u8" => Elem::U8,
+            "u4" => Elem::U4,
+            "u2" => Elem::U2,
+            "u1" => Elem::U1,
+            "b1" => Elem::Bool,
+            _ => return None,
+        })
+    }
+
+    fn size(self) -> usize {
+        match self {
+            Elem::F8 | Elem::I8 | Elem::U8 => 8,
+            Elem::F4 | Elem::I4 | Elem::U4 => 4,
+            Elem::I2 | Elem::U2 => 2,
+            Elem::I1 | Elem::U1 | Elem::Bool => 1,
+        }
+    }
+
+    /// The value of one element; `c` holds exactly `self.size()` bytes.
+    fn value(self, c: &[u8], big_endian: bool) -> f64 {
+        // Little-endian in the low bytes of a word, whatever the file's order.
+        let mut w = [0u8; 8];
+        let n = c.len().min(8);
+        w[..n].copy_from_slice(&c[..n]);
+        if big_endian {
+            w[..n].reverse();
+        }
+        let w4 = [w[0], w[1], w[2], w[3]];
+        let w2 = [w[0], w[1]];
+        match self {
+            Elem::F8 => f64::from_le_bytes(w),
+            Elem::I8 => i64::from_le_bytes(w) as f64,
+            Elem::U8 => u64::from_le_bytes(w) as f64,
+            Elem::F4 => f32::from_le_bytes(w4) as f64,
+            Elem::I4 => i32::from_le_bytes(w4) as f64,
+            Elem::U4 => u32::from_le_bytes(w4) as f64,
+            Elem::I2 => i16::from_le_bytes(w2) as f64,
+            Elem::U2 => u16::from_le_bytes(w2) as f64,
+            Elem::I1 => w[0] as i8 as f64,
+            Elem::U1 | Elem::Bool => w[0] as f64,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -395,6 +457,74 @@ mod tests {
         assert_eq!(a.shape, vec![2, 2]);
         assert_eq!(a.data, vec![1.0, 2.0, 3.0, 4.0]);
         assert!(parse_npy(b"garbage").is_err());
+    }
+
+    fn npy(descr: &str, shape: &str, body: &[u8]) -> Vec<u8> {
+        let header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
+        let mut b = b"\x93NUMPY\x01\x00".to_vec();
+        b.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        b.extend_from_slice(header.as_bytes());
+        b.extend_from_slice(body);
+        b
+    }
+
+    /// `arr.astype('>f8')` (or data from a big-endian machine) reads as the same numbers;
+    /// it used to be refused as an "unsupported dtype" although it is a float64.
+    #[test]
+    fn big_endian_arrays() {
+        let mut body = Vec::new();
+        for v in [1.5f64, -2.0] {
+            body.extend_from_slice(&v.to_be_bytes());
+        }
+        assert_eq!(
+            parse_npy(&npy(">f8", "(2,)", &body)).unwrap().data,
+            vec![1.5, -2.0]
+        );
+        let body: Vec<u8> = [-3i32, 70000]
+            .iter()
+            .flat_map(|v| v.to_be_bytes())
+            .collect();
+        assert_eq!(
+            parse_npy(&npy(">i4", "(2,)", &body)).unwrap().data,
+            vec![-3.0, 70000.0]
+        );
+        let body: Vec<u8> = [0.25f32].iter().flat_map(|v| v.to_be_bytes()).collect();
+        assert_eq!(
+            parse_npy(&npy(">f4", "(1,)", &body)).unwrap().data,
+            vec![0.25]
+        );
+        let body: Vec<u8> = [65000u16].iter().flat_map(|v| v.to_be_bytes()).collect();
+        assert_eq!(
+            parse_npy(&npy(">u2", "(1,)", &body)).unwrap().data,
+            vec![65000.0]
+        );
+    }
+
+    /// Every type code, little-endian, and the ones that are not numbers.
+    #[test]
+    fn dtypes() {
+        let cases: &[(&str, Vec<u8>, f64)] = &[
+            ("<f8", (-0.5f64).to_le_bytes().to_vec(), -0.5),
+            ("<f4", 0.5f32.to_le_bytes().to_vec(), 0.5),
+            ("<i8", (-7i64).to_le_bytes().to_vec(), -7.0),
+            ("<i4", (-7i32).to_le_bytes().to_vec(), -7.0),
+            ("<i2", (-7i16).to_le_bytes().to_vec(), -7.0),
+            ("|i1", vec![0xf9], -7.0),
+            ("<u8", 7u64.to_le_bytes().to_vec(), 7.0),
+            ("<u4", 7u32.to_le_bytes().to_vec(), 7.0),
+            ("<u2", 7u16.to_le_bytes().to_vec(), 7.0),
+            ("|u1", vec![0xf9], 249.0),
+            ("|b1", vec![1], 1.0),
+        ];
+        for (descr, body, want) in cases {
+            let a = parse_npy(&npy(descr, "(1,)", body)).unwrap();
+            assert_eq!(a.data, vec![*want], "{descr}");
+            assert_eq!(a.is_bool, *descr == "|b1");
+        }
+        for bad in ["<c16", "<U3", "|f8", "=f8", "", "<", "é8"] {
+            let e = parse_npy(&npy(bad, "(1,)", &[0; 16])).unwrap_err();
+            assert!(e.contains("unsupported dtype"), "{bad}: {e}");
+        }
     }
 
     mod never_panic {
