@@ -3,6 +3,7 @@
 //! the Python module.
 
 pub mod bindings;
+pub mod builtins;
 pub mod check;
 pub mod cli_args;
 pub mod codes;
