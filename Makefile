@@ -26,7 +26,7 @@ venv: $(VENV)/.installed
 
 # The release binary on the virtualenv's PATH as .venv/bin/stlc.
 build: venv
-	cargo build --release --locked -p stlc-compiler
+	cargo build --release --locked -p stlc-cli
 	install -m 755 $(TARGET_DIR)/release/stlc $(VENV)/bin/stlc
 
 # The Python module, installed in develop mode.

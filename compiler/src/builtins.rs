@@ -144,14 +144,13 @@ pub fn names_text() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lsp::analysis::Analysis;
-    use crate::lsp::completion::{complete, ItemKind};
-    use crate::lsp::hover::hover;
     use crate::Code;
 
     /// A call of each built-in that checks in a spec over `x: scalar`, `v: vec3`. The
-    /// match has no wildcard, so a new builtin does not compile until it has one.
-    fn valid_call(b: Builtin) -> &'static str {
+    /// match has no wildcard, so a new builtin does not compile until it has one. (The
+    /// language server's tests, `compiler/lsp/tests/builtins.rs`, check that completion
+    /// and hover cover the same table.)
+    pub(crate) fn valid_call(b: Builtin) -> &'static str {
         match b {
             Builtin::Abs => "abs(x)",
             Builtin::Min => "min(x, 1)",
@@ -235,55 +234,5 @@ mod tests {
             .notes
             .iter()
             .any(|n| n == &format!("the functions are {}", names_text())));
-    }
-
-    fn function_items(src_with_cursor: &str) -> Vec<(String, Option<String>, Option<String>)> {
-        let offset = src_with_cursor.find('|').expect("cursor");
-        let src = src_with_cursor.replacen('|', "", 1);
-        let a = Analysis::new(&src, None);
-        complete(&a, &src, offset, false)
-            .into_iter()
-            .filter(|i| i.kind == ItemKind::Function)
-            .map(|i| (i.label, i.detail, i.doc))
-            .collect()
-    }
-
-    #[test]
-    fn completion_covers_the_table() {
-        let expected = |places: &[Allowed]| -> Vec<(String, Option<String>, Option<String>)> {
-            FUNCTIONS
-                .iter()
-                .filter(|f| places.contains(&f.allowed))
-                .map(|f| {
-                    (
-                        f.name.to_string(),
-                        Some(f.signature.to_string()),
-                        Some(f.doc.to_string()),
-                    )
-                })
-                .collect()
-        };
-        let in_spec = function_items(&format!("{HEAD}  spec s = eventually (|\n}}"));
-        assert_eq!(in_spec, expected(&[Allowed::Anywhere, Allowed::SpecsOnly]));
-        let in_binding = function_items(&format!("{HEAD}  signal y: scalar = |\n}}"));
-        assert_eq!(in_binding, expected(&[Allowed::Anywhere]));
-    }
-
-    #[test]
-    fn hover_covers_the_table() {
-        for f in FUNCTIONS {
-            let call = valid_call(f.builtin);
-            let src = format!("{HEAD}  spec s = always ({call} <= 5)\n}}");
-            let at = src.find(call).expect("call") + 1;
-            let h = hover(&Analysis::new(&src, None), &src, at).expect("hover");
-            assert_eq!(
-                h.markdown,
-                format!("```stl\n{}\n```\n{}", f.signature, f.doc)
-            );
-        }
-        let src = format!("{HEAD}  spec s = always (sqrt(x) <= 5)\n}}");
-        let at = src.find("sqrt").expect("call") + 1;
-        let h = hover(&Analysis::new(&src, None), &src, at).expect("hover");
-        assert_eq!(h.markdown, "`sqrt`: not a function");
     }
 }

@@ -1,6 +1,7 @@
 //! The stlc compiler front end: checking `.task` files and ad-hoc formulas, with
-//! diagnostics for every mistake. One front end serves the CLI, the language server and
-//! the Python module.
+//! diagnostics for every mistake. One front end serves the CLI (`stlc-cli`), the
+//! language server (`stlc-lsp`) and the Python module, each a crate of its own over
+//! this library (docs/architecture.md).
 
 pub mod bindings;
 pub mod builtins;
@@ -14,14 +15,12 @@ pub mod format;
 pub mod formula;
 pub mod hir;
 pub mod ir;
-pub mod lsp;
 pub mod overrides;
 pub mod render;
 pub mod show;
 pub mod source;
 pub mod suggest;
 pub mod syntax_errors;
-pub mod tracefile;
 pub mod types;
 
 use std::path::Path;

@@ -2,8 +2,8 @@
 //! server's framing and message checks, as its stdio reader sees them.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
-use stlc_compiler::lsp::framing::{Event, FrameReader};
-use stlc_compiler::lsp::jsonrpc;
+use stlc_lsp::framing::{Event, FrameReader};
+use stlc_lsp::jsonrpc;
 
 fuzz_target!(|data: &[u8]| {
     // A small bound, so that oversized bodies are reached.

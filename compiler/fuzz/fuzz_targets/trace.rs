@@ -2,7 +2,8 @@
 //! read as CSV and as `.npz`, then checked against a vec3 and a scalar signal.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
-use stlc_compiler::{tracefile, types::Ty};
+use stlc_cli::tracefile;
+use stlc_compiler::types::Ty;
 
 fuzz_target!(|data: &[u8]| {
     let declared = [("v".to_string(), Ty::Vec(3)), ("x".to_string(), Ty::Scalar)];

@@ -10,7 +10,7 @@ use stlc_compiler::format::{format_source, FormatError};
 use stlc_compiler::{check_source, show};
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 fn task_files(dir: &str) -> Vec<PathBuf> {

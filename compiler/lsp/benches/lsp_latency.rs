@@ -49,11 +49,11 @@ fn main() {
     let (server, client) = Connection::memory();
     // No debounce: the benchmark times the check and the publish of each edit, not the
     // editor-facing delay.
-    let opts = stlc_compiler::lsp::server::Options {
+    let opts = stlc_lsp::server::Options {
         debounce: std::time::Duration::ZERO,
         ..Default::default()
     };
-    let handle = std::thread::spawn(move || stlc_compiler::lsp::server::serve_with(&server, opts));
+    let handle = std::thread::spawn(move || stlc_lsp::server::serve_with(&server, opts));
     let send = |m: Message| client.sender.send(m).unwrap();
     send(Message::Request(Request::new(
         RequestId::from(1),

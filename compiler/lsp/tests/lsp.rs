@@ -9,10 +9,10 @@ use std::time::{Duration, Instant};
 
 use lsp_server::{Connection, Message, Notification, Request, RequestId, ResponseError};
 use serde_json::{json, Value};
-use stlc_compiler::lsp::{serve, Exit};
+use stlc_lsp::{serve, Exit};
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 fn uri_of(path: &Path) -> String {
@@ -948,7 +948,7 @@ fn pathological_documents_get_answers() {
 
 #[test]
 fn diagnostics_are_capped_errors_first_with_a_note_on_the_rest() {
-    use stlc_compiler::lsp::server::Options;
+    use stlc_lsp::server::Options;
     // 1 200 unused signals (warnings) above 30 unknown keys (errors): before the cap,
     // every one of them was published on every change.
     let mut text = String::from("task t {\n  env robosuite \"Door\"\n");
@@ -975,7 +975,7 @@ fn diagnostics_are_capped_errors_first_with_a_note_on_the_rest() {
     let mut c = Client {
         conn: client,
         server: Some(std::thread::spawn(move || {
-            stlc_compiler::lsp::serve_with(&server, opts).expect("protocol error")
+            stlc_lsp::serve_with(&server, opts).expect("protocol error")
         })),
         next_id: 0,
         notifications: VecDeque::new(),

@@ -14,7 +14,7 @@
 //! - [`checked`]: the checked form of each spec, even when the file has other errors;
 //! - [`diagnostics`]: compiler diagnostics as LSP diagnostics;
 //! - [`hover`], [`completion`], [`navigation`], [`symbols`]: the features;
-//! - formatting is [`crate::format`], shared with `stlc fmt`.
+//! - formatting is [`stlc_compiler::format`], shared with `stlc fmt`.
 
 pub mod analysis;
 pub mod checked;

@@ -10,8 +10,8 @@ use std::time::Duration;
 
 use proptest::prelude::*;
 use serde_json::{json, Value};
-use stlc_compiler::lsp::framing::{Event, FrameReader};
-use stlc_compiler::lsp::{jsonrpc, serve_with, transport, Options};
+use stlc_lsp::framing::{Event, FrameReader};
+use stlc_lsp::{jsonrpc, serve_with, transport, Options};
 
 /// The message bound in these tests: small, so that oversized bodies are cheap.
 const LIMIT: usize = 512;

@@ -6,9 +6,9 @@
 
 use stlc_grammar::{lexer, BlockKind, Tok};
 
-use crate::builtins::{self, Allowed};
-use crate::config::{KeySpec, ValueKind, DEMOS_KEYS, LEARN_KEYS, REWARD_KEYS, SPEC_ATTRS};
-use crate::envs;
+use stlc_compiler::builtins::{self, Allowed};
+use stlc_compiler::config::{KeySpec, ValueKind, DEMOS_KEYS, LEARN_KEYS, REWARD_KEYS, SPEC_ATTRS};
+use stlc_compiler::envs;
 
 use super::analysis::Analysis;
 use super::hover::{key_doc, keyword_doc};

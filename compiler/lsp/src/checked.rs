@@ -1,9 +1,9 @@
 //! The checked form of each spec, for hovers, even while other parts of the file have
-//! errors. It comes from the compiler's own check ([`crate::check::Partial`]): a spec
+//! errors. It comes from the compiler's own check ([`stlc_compiler::check::Partial`]): a spec
 //! whose own formula (or an earlier spec it uses) has an error has no checked form.
 
-use crate::check::CheckOutput;
-use crate::show;
+use stlc_compiler::check::CheckOutput;
+use stlc_compiler::show;
 
 /// A spec as checked: the formula fully parenthesised with intervals in samples, and its
 /// normalisation scale.
@@ -45,7 +45,7 @@ pub fn spec(check: &CheckOutput, name: &str) -> Option<CheckedSpec> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::check::check_source;
+    use stlc_compiler::check::check_source;
 
     #[test]
     fn specs_check_despite_errors_elsewhere() {

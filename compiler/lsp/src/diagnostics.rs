@@ -7,8 +7,8 @@ use lsp_types::{
     Location, NumberOrString, Uri,
 };
 
-use crate::codes::Code;
-use crate::diagnostic::{Diagnostic, Severity};
+use stlc_compiler::codes::Code;
+use stlc_compiler::diagnostic::{Diagnostic, Severity};
 
 use super::document::LineIndex;
 

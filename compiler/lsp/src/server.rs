@@ -635,10 +635,10 @@ impl Server<'_> {
         let Some(doc) = self.docs.get(&p.text_document.uri) else {
             return Ok(Value::Null);
         };
-        match crate::format::format_source(&doc.text) {
+        match stlc_compiler::format::format_source(&doc.text) {
             Ok(out) => to_value(minimal_edit(doc, &out).into_iter().collect::<Vec<_>>()),
             // A half-typed file is left alone; its diagnostics say why.
-            Err(crate::format::FormatError::Syntax(_)) => Ok(Value::Null),
+            Err(stlc_compiler::format::FormatError::Syntax(_)) => Ok(Value::Null),
             Err(e) => Err(Failure::Failed(e.to_string())),
         }
     }

@@ -5,7 +5,7 @@ use std::process::{Command, Output};
 fn stlc(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_stlc"))
         .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
         .env("NO_COLOR", "1")
         .output()
         .expect("run stlc")
@@ -252,7 +252,7 @@ fn emit_ir() {
 fn stlc_with(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_stlc"));
     cmd.args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
         .env("NO_COLOR", "1")
         .env_remove("STLC_PYTHON");
     for (k, v) in env {
@@ -592,7 +592,7 @@ fn run_finds_the_python_next_to_stlc() {
     let out = output_retrying(
         Command::new(&exe)
             .args(["demos", "tasks/door.task", "--count", "2"])
-            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
             .env_remove("STLC_PYTHON"),
     );
     assert_eq!(out.status.code(), Some(7), "{}", text(&out.stderr));

@@ -7,7 +7,7 @@ use std::fmt;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-use crate::types::Ty;
+use stlc_compiler::types::Ty;
 
 /// One column of samples.
 #[derive(Debug, Clone, PartialEq)]

@@ -7,11 +7,11 @@ use std::fmt::Write;
 
 use stlc_grammar::{lexer, BlockKind, Span, Tok};
 
-use crate::builtins;
-use crate::config::{KeySpec, DEMOS_KEYS, LEARN_KEYS, REWARD_KEYS, SPEC_ATTRS};
-use crate::envs::{self, EnvSchema, FieldSource, ObsField};
-use crate::hir;
-use crate::show;
+use stlc_compiler::builtins;
+use stlc_compiler::config::{KeySpec, DEMOS_KEYS, LEARN_KEYS, REWARD_KEYS, SPEC_ATTRS};
+use stlc_compiler::envs::{self, EnvSchema, FieldSource, ObsField};
+use stlc_compiler::hir;
+use stlc_compiler::show;
 
 use super::analysis::Analysis;
 use super::checked;
@@ -28,9 +28,9 @@ pub struct HoverText {
 pub fn optimised_formula_text(task: &hir::Task, spec: usize) -> Option<String> {
     let mut one = task.clone();
     one.specs = vec![task.specs.get(spec)?.clone()];
-    let program = crate::ir::lower_task(&one, true);
+    let program = stlc_compiler::ir::lower_task(&one, true);
     let root = program.roots.first()?.node;
-    Some(crate::ir::node_text(&program, root))
+    Some(stlc_compiler::ir::node_text(&program, root))
 }
 
 pub fn hover(a: &Analysis, src: &str, offset: usize) -> Option<HoverText> {

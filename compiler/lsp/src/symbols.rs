@@ -130,9 +130,11 @@ mod tests {
 
     #[test]
     fn outline_of_a_task() {
-        let src =
-            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../tasks/door.task"))
-                .unwrap();
+        let src = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tasks/door.task"
+        ))
+        .unwrap();
         let o = outline(&g::parse_file(&src).tree, &src);
         assert_eq!(o.len(), 1);
         let names: Vec<_> = o[0].children.iter().map(|c| c.name.as_str()).collect();

@@ -6,9 +6,9 @@ use std::path::Path;
 
 use stlc_grammar as g;
 
-use crate::check::{check_source, CheckOutput};
-use crate::envs::EnvSchema;
-use crate::hir;
+use stlc_compiler::check::{check_source, CheckOutput};
+use stlc_compiler::envs::EnvSchema;
+use stlc_compiler::hir;
 
 use super::index::Index;
 

@@ -220,7 +220,7 @@ fn run(cli: Cli) -> u8 {
             show_task(&file, format, &Overrides::new("--set", set))
         }
         Command::Explain { code } => explain(code.as_deref()),
-        Command::Lsp { stdio: _ } => stlc_compiler::lsp::run_stdio(),
+        Command::Lsp { stdio: _ } => stlc_lsp::run_stdio(),
         Command::Fmt { files, check } => fmt(&files, check),
     }
 }

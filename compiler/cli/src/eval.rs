@@ -3,11 +3,10 @@
 use std::path::Path;
 
 use serde_json::json;
-use stlc_compiler::{
-    check_path, compile_formula, ir, render, show, tracefile, types::Ty, SourceFile,
-};
+use stlc_compiler::{check_path, compile_formula, ir, render, show, types::Ty, SourceFile};
 
 use crate::console::{err, errln, outln};
+use stlc_cli::tracefile;
 use stlc_runtime::{evaluate, normalize, Trace};
 
 const EXIT_ERRORS: u8 = 1;
