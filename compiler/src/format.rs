@@ -201,6 +201,15 @@ impl<'s> Tokens<'s> {
 
 /// Formats a task file.
 pub fn format_source(src: &str) -> Result<String, FormatError> {
+    // Old Mac line endings (a lone `\r`) end lines and comments like `\n` does; the
+    // layout works on `\n` only, so they become `\n` first (a byte for a byte).
+    let normalised;
+    let src = if src.contains('\r') {
+        normalised = crate::source::normalise_line_breaks(src);
+        normalised.as_str()
+    } else {
+        src
+    };
     let parsed = parse_file(src);
     if !parsed.errors.is_empty() {
         return Err(FormatError::Syntax(parsed.errors.len()));

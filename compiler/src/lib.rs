@@ -32,8 +32,14 @@ pub use formula::{compile_formula, AdHocFormula};
 pub use overrides::Overrides;
 pub use source::SourceFile;
 
-/// Largest source accepted: spans are `u32`.
+/// Largest source the front end can represent: spans are `u32`.
 pub const MAX_SOURCE_BYTES: usize = u32::MAX as usize;
+
+/// Largest task file read from disk or stdin. Far beyond any hand-written or generated
+/// task (the 10 000-line benchmark file is 0.5 MB), and small enough that `stlc check
+/// /dev/zero` or a stray multi-gigabyte file is refused after reading at most this much,
+/// instead of exhausting memory.
+pub const MAX_TASK_FILE_BYTES: usize = 256 << 20;
 
 /// Why a task file could not be read (exit code 2 territory, not a diagnostic).
 #[derive(Debug)]
@@ -48,20 +54,52 @@ impl std::fmt::Display for LoadError {
         match self {
             LoadError::Io(p, e) => write!(f, "cannot read `{}`: {e}", p.display()),
             LoadError::NotUtf8(p) => write!(f, "cannot read `{}`: not UTF-8 text", p.display()),
-            LoadError::TooLarge(p) => write!(f, "cannot read `{}`: larger than 4 GiB", p.display()),
+            LoadError::TooLarge(p) => write!(
+                f,
+                "cannot read `{}`: larger than {} MiB, the limit for a task file",
+                p.display(),
+                MAX_TASK_FILE_BYTES >> 20
+            ),
         }
     }
 }
 
 impl std::error::Error for LoadError {}
 
+/// Reads at most `limit` bytes of `reader`; `None` when there is more. Never allocates
+/// more than the limit, whatever the source (a pipe, `/dev/zero`, a huge file).
+pub fn read_bounded(reader: impl std::io::Read, limit: usize) -> std::io::Result<Option<Vec<u8>>> {
+    let mut bytes = Vec::new();
+    std::io::Read::read_to_end(&mut reader.take(limit as u64 + 1), &mut bytes)?;
+    Ok((bytes.len() <= limit).then_some(bytes))
+}
+
+/// Reads task text from any reader (a file, stdin), as [`load`] does.
+pub fn read_task_text(
+    reader: impl std::io::Read,
+    name: &std::path::Path,
+) -> Result<String, LoadError> {
+    let bytes = read_bounded(reader, MAX_TASK_FILE_BYTES)
+        .map_err(|e| LoadError::Io(name.to_path_buf(), e))?
+        .ok_or_else(|| LoadError::TooLarge(name.to_path_buf()))?;
+    String::from_utf8(bytes).map_err(|_| LoadError::NotUtf8(name.to_path_buf()))
+}
+
 /// Reads a task file.
 pub fn load(path: &Path) -> Result<SourceFile, LoadError> {
-    let bytes = std::fs::read(path).map_err(|e| LoadError::Io(path.to_path_buf(), e))?;
-    if bytes.len() > MAX_SOURCE_BYTES {
+    let io = |e| LoadError::Io(path.to_path_buf(), e);
+    let file = std::fs::File::open(path).map_err(io)?;
+    let meta = file.metadata().map_err(io)?;
+    if meta.is_dir() {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::IsADirectory,
+            "is a directory",
+        )));
+    }
+    if meta.is_file() && meta.len() > MAX_TASK_FILE_BYTES as u64 {
         return Err(LoadError::TooLarge(path.to_path_buf()));
     }
-    let text = String::from_utf8(bytes).map_err(|_| LoadError::NotUtf8(path.to_path_buf()))?;
+    let text = read_task_text(file, path)?;
     Ok(SourceFile::new(path.display().to_string(), text))
 }
 

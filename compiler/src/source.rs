@@ -15,7 +15,7 @@ impl SourceFile {
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> SourceFile {
         let mut text = text.into();
         if text.contains('\r') {
-            text = lone_cr_to_lf(&text);
+            text = normalise_line_breaks(&text);
         }
         let line_starts = std::iter::once(0)
             .chain(text.match_indices('\n').map(|(i, _)| i + 1))
@@ -49,7 +49,9 @@ impl SourceFile {
     }
 }
 
-fn lone_cr_to_lf(text: &str) -> String {
+/// `text` with every lone `\r` (not followed by `\n`) turned into `\n`: the same length,
+/// the same byte offsets.
+pub fn normalise_line_breaks(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     let mut chars = text.chars().peekable();
     while let Some(c) = chars.next() {

@@ -19,7 +19,10 @@ def number(name: str, value: Any) -> float:
     """A real number (int or float, Python or numpy); bools and strings are refused."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise TypeError(f"{name} must be a number, got {_kind(value)}")
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:
+        raise ValueError(f"{name} is too large for a 64-bit float") from None
 
 
 def integer(name: str, value: Any, minimum: int | None = None) -> int:
@@ -42,6 +45,11 @@ def flag(name: str, value: Any) -> bool:
 def string(name: str, value: Any) -> str:
     if not isinstance(value, str):
         raise TypeError(f"{name} must be a string, got {_kind(value)}")
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError as e:
+        # A lone surrogate such as "\ud800" has no UTF-8 form, so it cannot reach Rust.
+        raise ValueError(f"{name} is not valid text: {e.reason} at index {e.start}") from None
     return value
 
 

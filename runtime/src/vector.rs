@@ -10,7 +10,8 @@ pub fn norm_rows(cols: &[&[f64]], range: std::ops::Range<usize>, out: &mut [f64]
     macro_rules! fixed {
         ($k:literal) => {
             for i in range {
-                out[i] = SVector::<f64, $k>::from_fn(|j, _| cols[j][i]).norm()
+                let v = SVector::<f64, $k>::from_fn(|j, _| cols[j][i]);
+                out[i] = checked_norm(v.norm_squared(), || v.iter().copied());
             }
         };
     }
@@ -27,10 +28,26 @@ pub fn norm_rows(cols: &[&[f64]], range: std::ops::Range<usize>, out: &mut [f64]
                 for (j, c) in cols.iter().enumerate() {
                     v[j] = c[i];
                 }
-                out[i] = v.norm();
+                out[i] = checked_norm(v.norm_squared(), || v.iter().copied());
             }
         }
     }
+}
+
+/// √`squares`, or, when the sum of squares overflowed or lost its precision to
+/// underflow (components beyond about 1e154 or below 1e-154), the norm computed with
+/// the components scaled by the largest one, as `hypot` does: ‖(1e200, 0)‖ is 1e200, not
+/// +∞, and ‖(2e-200, 0)‖ is 2e-200, not 0. The common case costs one comparison.
+#[inline]
+fn checked_norm<I: Iterator<Item = f64>>(squares: f64, components: impl Fn() -> I) -> f64 {
+    if squares.is_finite() && squares >= f64::MIN_POSITIVE * 4503599627370496.0 {
+        return squares.sqrt();
+    }
+    let m = components().fold(0.0f64, |m, x| m.max(x.abs()));
+    if m == 0.0 || !m.is_finite() {
+        return m;
+    }
+    m * components().map(|x| (x / m) * (x / m)).sum::<f64>().sqrt()
 }
 
 /// `out[i] = ⟨a_i, b_i⟩` for i in `range`, `a` and `b` of equal width.
@@ -82,5 +99,37 @@ mod tests {
             assert!((out[0] - expect0 * expect0).abs() < 1e-9);
             assert!((out[1] - (0..k).map(|j| (j * j) as f64).sum::<f64>()).abs() < 1e-9);
         }
+    }
+}
+
+#[cfg(test)]
+mod norm_tests {
+    use super::*;
+
+    fn norm(v: &[f64]) -> f64 {
+        let cols: Vec<Vec<f64>> = v.iter().map(|&x| vec![x]).collect();
+        let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+        let mut out = [0.0];
+        norm_rows(&refs, 0..1, &mut out);
+        out[0]
+    }
+
+    #[test]
+    fn extreme_components_keep_their_norm() {
+        for k in [1usize, 2, 3, 5, 9] {
+            let mut v = vec![0.0; k];
+            v[0] = 1e200;
+            assert_eq!(norm(&v), 1e200, "k = {k}");
+            v[0] = 2e-200;
+            assert_eq!(norm(&v), 2e-200, "k = {k}");
+            v[0] = -3e300;
+            assert_eq!(norm(&v), 3e300, "k = {k}");
+            v[0] = f64::INFINITY;
+            assert_eq!(norm(&v), f64::INFINITY, "k = {k}");
+        }
+        assert!((norm(&[3e200, 4e200]) - 5e200).abs() <= 5e200 * 1e-15);
+        assert!((norm(&[3e-200, 4e-200]) - 5e-200).abs() <= 5e-200 * 1e-15);
+        assert_eq!(norm(&[3.0, 4.0]), 5.0);
+        assert_eq!(norm(&[0.0, 0.0, 0.0]), 0.0);
     }
 }

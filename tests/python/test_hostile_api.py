@@ -484,3 +484,18 @@ def test_monitor_call_sequences(ops: list[tuple[str, Any]], bounded: bool) -> No
         finished = finished or op == "finish"
         if finished:
             assert len(m) == before, "a finished monitor took a sample"
+
+
+def test_numbers_too_large_and_text_that_is_not_utf8_are_value_errors() -> None:
+    x = np.array([1.0, 2.0])
+    with pytest.raises(ValueError, match="dt is too large"):
+        stlc.robustness("x > 0", {"x": x}, dt=10**400)
+    with pytest.raises(ValueError, match="formula is not valid text"):
+        stlc.robustness("x > \ud800", {"x": x})
+
+
+def test_norms_of_extreme_vectors_are_exact() -> None:
+    tiny = stlc.robustness_signal("norm(v) > 1e-200", {"v": np.array([[2e-200, 0.0]])})
+    assert tiny[0] == 1e-200
+    huge = stlc.robustness_signal("norm(v) > 0", {"v": np.array([[1e200, 0.0]])})
+    assert huge[0] == 1e200

@@ -97,6 +97,8 @@ fn evaluate_trace(
     };
     let (program, specs) = match (task, formula) {
         (_, Some(f)) => {
+            data.check_vectors()
+                .map_err(|m| Failure::errors(format!("{}: {m}", trace_path.display())))?;
             let signals = data.signals();
             match compile_formula(f, &signals, dt) {
                 Ok(adhoc) => (ir::lower_formula(&adhoc, true), None),

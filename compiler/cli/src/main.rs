@@ -269,11 +269,8 @@ fn read_and_check(path: &Path, overrides: &Overrides) -> Result<(SourceFile, Che
     if path.as_os_str() != "-" {
         return check_path_with(path, overrides).map_err(|e| e.to_string());
     }
-    let mut bytes = Vec::new();
-    std::io::Read::read_to_end(&mut std::io::stdin(), &mut bytes)
-        .map_err(|e| format!("cannot read stdin: {e}"))?;
-    let text =
-        String::from_utf8(bytes).map_err(|_| "cannot read stdin: not UTF-8 text".to_string())?;
+    let text = stlc_compiler::read_task_text(std::io::stdin(), Path::new("<stdin>"))
+        .map_err(|e| e.to_string())?;
     let file = SourceFile::new("<stdin>", text);
     let out = check_source_with(&file.text, Some(Path::new(".")), overrides);
     Ok((file, out))
@@ -459,12 +456,14 @@ fn fmt(files: &[PathBuf], check: bool) -> u8 {
     let mut worst = |c: u8| code = code.max(c);
     for path in files {
         if path.as_os_str() == "-" {
-            let mut src = String::new();
-            if let Err(e) = std::io::Read::read_to_string(&mut std::io::stdin(), &mut src) {
-                errln!("error: cannot read stdin: {e}");
-                worst(EXIT_USAGE);
-                continue;
-            }
+            let src = match stlc_compiler::read_task_text(std::io::stdin(), Path::new("<stdin>")) {
+                Ok(src) => src,
+                Err(e) => {
+                    errln!("error: {e}");
+                    worst(EXIT_USAGE);
+                    continue;
+                }
+            };
             match format_source(&src) {
                 Ok(out) => {
                     if check && out != src {

@@ -4,7 +4,6 @@
 
 use std::collections::BTreeMap;
 use std::fmt;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use stlc_compiler::types::Ty;
@@ -76,6 +75,36 @@ impl TraceData {
 }
 
 impl TraceData {
+    /// For ad-hoc formulas, whose signals are whatever the trace holds: every vector is a
+    /// complete run of components `v[0]` … `v[k-1]`, each once, and no name is both a
+    /// column and a vector. Anything else would silently drop or shadow columns.
+    pub fn check_vectors(&self) -> Result<(), String> {
+        let mut vectors: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+        for c in &self.columns {
+            if let Some((base, i)) = split_component(&c.name) {
+                vectors.entry(base).or_default().push(i);
+            }
+        }
+        for (base, mut idx) in vectors {
+            if self.columns.iter().any(|c| c.name == base) {
+                return Err(format!(
+                    "`{base}` is both a column and a vector (`{base}[i]` columns): rename one"
+                ));
+            }
+            idx.sort_unstable();
+            if let Some(w) = idx.windows(2).find(|w| w[0] == w[1]) {
+                return Err(format!("component `{base}[{}]` appears twice", w[0]));
+            }
+            if let Some((i, _)) = idx.iter().enumerate().find(|(i, &k)| *i != k) {
+                return Err(format!(
+                    "vector `{base}` has components {} but no `{base}[{i}]`: a vector's columns are `{base}[0]` … `{base}[k-1]`",
+                    idx.iter().map(|k| format!("`{base}[{k}]`")).collect::<Vec<_>>().join(", ")
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks that every declared signal in `declared` is in the trace with its declared
     /// shape: a scalar or boolean as one column (an `(N,)` array), a `vecK` as exactly the
     /// columns `v[0]` … `v[K-1]` (an `(N, K)` array). A wider vector is an error, not
@@ -150,10 +179,28 @@ fn split_component(name: &str) -> Option<(&str, usize)> {
     Some((&name[..open], inner.trim().parse().ok()?))
 }
 
+/// Largest trace file read (and largest array inside an `.npz`, after decompression):
+/// a million samples of 60 float64 columns is under 500 MB. Reading stops there, so
+/// `/dev/zero` or a zip bomb is an error, not an exhausted machine.
+pub const MAX_TRACE_BYTES: usize = 1 << 30;
+
 /// Reads a `.csv` or `.npz` trace.
 pub fn read(path: &Path) -> Result<TraceData, TraceFileError> {
-    let bytes = std::fs::read(path).map_err(|e| TraceFileError::Io(path.to_path_buf(), e))?;
+    let io = |e| TraceFileError::Io(path.to_path_buf(), e);
     let fail = |m: String| TraceFileError::Format(path.to_path_buf(), m);
+    let file = std::fs::File::open(path).map_err(io)?;
+    let too_large = || {
+        fail(format!(
+            "larger than {} MiB, the limit for a trace file",
+            MAX_TRACE_BYTES >> 20
+        ))
+    };
+    if file.metadata().map_err(io)?.len() > MAX_TRACE_BYTES as u64 {
+        return Err(too_large());
+    }
+    let bytes = stlc_compiler::read_bounded(file, MAX_TRACE_BYTES)
+        .map_err(io)?
+        .ok_or_else(too_large)?;
     match path.extension().and_then(|e| e.to_str()) {
         Some("npz") => read_npz(&bytes).map_err(fail),
         _ => {
@@ -239,10 +286,14 @@ pub fn read_npz(bytes: &[u8]) -> Result<TraceData, String> {
             .map_err(|e| format!("bad entry name: {e}"))?
             .trim_end_matches(".npy")
             .to_string();
-        let mut data = Vec::new();
-        entry
-            .read_to_end(&mut data)
-            .map_err(|e| format!("array `{name}`: {e}"))?;
+        let data = stlc_compiler::read_bounded(&mut entry, MAX_TRACE_BYTES)
+            .map_err(|e| format!("array `{name}`: {e}"))?
+            .ok_or_else(|| {
+                format!(
+                    "array `{name}` is larger than {} MiB uncompressed",
+                    MAX_TRACE_BYTES >> 20
+                )
+            })?;
         let array = parse_npy(&data).map_err(|e| format!("array `{name}`: {e}"))?;
         arrays.push((name.clone(), array.shape.clone()));
         match array.shape.as_slice() {

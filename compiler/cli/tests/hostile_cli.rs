@@ -545,3 +545,102 @@ fn the_default_demos_file_follows_the_task_file_name() {
         assert!(path.ends_with(&format!("demos/{name}.npz")), "{path}");
     }
 }
+
+#[test]
+fn endless_or_huge_inputs_are_refused_after_a_bounded_read() {
+    if !Path::new("/dev/zero").exists() {
+        return;
+    }
+    for args in [
+        &["check", "/dev/zero"][..],
+        &["eval", "--formula", "x > 0", "--trace", "/dev/zero"][..],
+    ] {
+        let out = run(args);
+        let err = text(&out.stderr);
+        assert!(matches!(out.status.code(), Some(1 | 2)), "{args:?}: {err}");
+        assert!(err.contains("larger than"), "{args:?}: {err}");
+    }
+    let out = stlc()
+        .args(["check", "-"])
+        .stdin(std::fs::File::open("/dev/zero").unwrap())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("larger than 256 MiB"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn settings_that_could_never_finish_a_run_are_rejected() {
+    for (set, needle) in [
+        (
+            "learn.eval_seeds=[]",
+            "`eval_seeds` needs at least one seed",
+        ),
+        (
+            "reward.inputs=[]",
+            "`inputs` needs at least one observation",
+        ),
+        ("demos.source=file(\"\")", "is empty"),
+        ("demos.source=file(\".\")", "is a directory"),
+    ] {
+        let out = run(&["check", "tasks/door.task", "--set", set]);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{set}: {err}");
+        assert!(err.contains(needle), "{set}: {err}");
+    }
+}
+
+#[test]
+fn ad_hoc_traces_never_drop_or_shadow_columns() {
+    let dir = scratch("columns");
+    for (header, row, needle) in [
+        ("x,x[0]", "1,2", "`x` is both a column and a vector"),
+        ("x[1]", "1", "no `x[0]`"),
+        ("x[0],x[2]", "1,2", "no `x[1]`"),
+        ("x[0],x[00]", "1,2", "`x[0]` appears twice"),
+    ] {
+        let path = dir.join("t.csv");
+        std::fs::write(&path, format!("{header}\n{row}\n")).unwrap();
+        let out = run(&["eval", "--formula", "x[0] > 0", "--trace", s(&path)]);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{header}: {err}");
+        assert!(err.contains(needle), "{header}: {err}");
+    }
+}
+
+#[test]
+fn norms_of_extreme_vectors_are_exact() {
+    let out = eval_formula("norm(v) > 1e-200", "v[0],v[1]\n2e-200,0\n");
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["robustness"], 1e-200, "{doc}");
+    let out = eval_formula("norm(v) > 0", "v[0],v[1]\n1e200,0\n");
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["robustness"], 1e200, "{doc}");
+}
+
+#[test]
+fn fmt_keeps_comments_ended_by_a_lone_carriage_return() {
+    let src = "task lake {\n  env gymnasium \"FrozenLake-v1\" {}\n  signal g: scalar = obs.goal_dist\n  spec reach // c\r= eventually (g < 0.5) // d\n}\n";
+    let mut child = stlc()
+        .args(["fmt", "-"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(src.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let formatted = text(&out.stdout);
+    assert!(formatted.contains("// c\n"), "{formatted}");
+    assert!(formatted.contains("// d\n"), "{formatted}");
+}

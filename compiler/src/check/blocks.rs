@@ -115,7 +115,22 @@ impl BlockChecker<'_> {
                     Some(dir) => dir.join(path),
                     None => path.into(),
                 };
-                if self.base_dir.is_some() && !full.exists() {
+                if path.trim().is_empty() || (self.base_dir.is_some() && full.is_dir()) {
+                    let what = if path.trim().is_empty() {
+                        "is empty"
+                    } else {
+                        "is a directory"
+                    };
+                    self.sink.push(
+                        Diagnostic::error(
+                            Code::OutOfRange,
+                            s["source"].span,
+                            format!("the demonstration file `{path}` {what}"),
+                        )
+                        .with_label("expected a `.npz` file")
+                        .with_hint("e.g. `source = file(\"demos/recorded.npz\")`"),
+                    );
+                } else if self.base_dir.is_some() && !full.exists() {
                     let span = s["source"].span;
                     self.sink.push(
                         Diagnostic::error(Code::MissingFile, span, format!("demonstration file `{path}` not found"))
@@ -198,6 +213,20 @@ impl BlockChecker<'_> {
             _ => RewardModel::Mlp(vec![200, 200]),
         };
         let inputs = match s.get("inputs").map(|x| &x.value) {
+            Some(Const::List(items)) if items.is_empty() => {
+                if let Some(set) = s.get("inputs") {
+                    self.sink.push(
+                        Diagnostic::error(
+                            Code::OutOfRange,
+                            set.span,
+                            "`inputs` needs at least one observation",
+                        )
+                        .with_label("empty list")
+                        .with_hint("leave `inputs` out for the environment's default"),
+                    );
+                }
+                Vec::new()
+            }
             Some(Const::List(items)) => {
                 let mut out = Vec::new();
                 for item in items {
@@ -345,12 +374,19 @@ impl BlockChecker<'_> {
                 );
             }
         }
-        if let Some(set) = s.get("net") {
-            if get.ints("net").is_some_and(|v| v.is_empty()) {
-                self.sink.push(
-                    Diagnostic::error(Code::OutOfRange, set.span, "`net` needs at least one layer")
-                        .with_label("empty list"),
-                );
+        // Lists that must not be empty: a run with no evaluation seed would train for
+        // hours and then have nothing to evaluate.
+        for (key, what) in [
+            ("net", "`net` needs at least one layer"),
+            ("eval_seeds", "`eval_seeds` needs at least one seed"),
+        ] {
+            if let Some(set) = s.get(key) {
+                if get.ints(key).is_some_and(|v| v.is_empty()) {
+                    self.sink.push(
+                        Diagnostic::error(Code::OutOfRange, set.span, what)
+                            .with_label("empty list"),
+                    );
+                }
             }
         }
         let frontier = match s.get("frontier").map(|x| &x.value) {
