@@ -2,6 +2,10 @@
 
 use std::fmt;
 
+/// Most components of a vector signal, wherever vectors come from (task files, trace
+/// files, Python arrays): the environments' widest observation is 7.
+pub const MAX_VECTOR_WIDTH: usize = 64;
+
 /// The type of an expression or a signal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Ty {
@@ -30,7 +34,7 @@ impl Ty {
             "time" => Some(Ty::Time),
             _ => {
                 let n: usize = name.strip_prefix("vec")?.parse().ok()?;
-                (1..=64).contains(&n).then_some(Ty::Vec(n))
+                (1..=MAX_VECTOR_WIDTH).contains(&n).then_some(Ty::Vec(n))
             }
         }
     }

@@ -380,10 +380,21 @@ impl Expr {
     /// the meaning.
     pub fn logic(op: LogicOp, lhs: Expr, rhs: Expr) -> Expr {
         let span = lhs.span.to(rhs.span);
+        let lhs_depth = lhs.depth;
         match lhs.kind {
-            ExprKind::Logic(o, mut args) if o == op => {
+            // The chain's depth is known: only the new operand can deepen it. Going
+            // through `Expr::new` would rescan every operand, O(n²) for `a && b && ...`.
+            ExprKind::Logic(o, mut args) if o == op && !matches!(rhs.kind, ExprKind::TooDeep) => {
+                let depth = lhs_depth.max(rhs.depth + 1);
                 args.push(rhs);
-                Expr::new(ExprKind::Logic(op, args), span)
+                if depth > MAX_NESTING {
+                    return Expr::new(ExprKind::Logic(op, args), span);
+                }
+                Expr {
+                    kind: ExprKind::Logic(op, args),
+                    span,
+                    depth,
+                }
             }
             kind => {
                 let lhs = Expr {

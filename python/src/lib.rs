@@ -97,9 +97,10 @@ fn columns<'a>(
             }
             2 => {
                 let k = shape[1];
-                if k == 0 || k > 64 {
+                if k == 0 || k > stlc_compiler::types::MAX_VECTOR_WIDTH {
                     return Err(PyValueError::new_err(format!(
-                        "signal `{name}` has shape {shape:?}; a vector signal has 1 to 64 components"
+                        "signal `{name}` has shape {shape:?}; a vector signal has 1 to {} components",
+                        stlc_compiler::types::MAX_VECTOR_WIDTH
                     )));
                 }
                 let view = arr.as_array();

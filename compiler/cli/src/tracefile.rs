@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use stlc_compiler::types::Ty;
+use stlc_compiler::types::{Ty, MAX_VECTOR_WIDTH};
 
 /// One column of samples.
 #[derive(Debug, Clone, PartialEq)]
@@ -92,6 +92,12 @@ impl TraceData {
                 ));
             }
             idx.sort_unstable();
+            if idx.len() > MAX_VECTOR_WIDTH {
+                return Err(format!(
+                    "vector `{base}` has {} components; a vector signal has 1 to {MAX_VECTOR_WIDTH}",
+                    idx.len()
+                ));
+            }
             if let Some(w) = idx.windows(2).find(|w| w[0] == w[1]) {
                 return Err(format!("component `{base}[{}]` appears twice", w[0]));
             }

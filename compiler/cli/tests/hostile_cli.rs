@@ -644,3 +644,36 @@ fn fmt_keeps_comments_ended_by_a_lone_carriage_return() {
     assert!(formatted.contains("// c\n"), "{formatted}");
     assert!(formatted.contains("// d\n"), "{formatted}");
 }
+
+#[test]
+fn long_chains_and_wide_vectors_stay_fast_or_are_refused() {
+    let dir = scratch("scale");
+    // 40 000 conjuncts: linear, not quadratic, in the parser.
+    let conj: Vec<String> = (0..40_000).map(|i| format!("g > {i}")).collect();
+    let task = dir.join("and.task");
+    std::fs::write(
+        &task,
+        format!(
+            "task t {{\n  env gymnasium \"FrozenLake-v1\" {{}}\n  signal g: scalar = obs.goal_dist\n  spec a = {}\n  demos {{ source = scripted }}\n  reward {{ model = mlp[8] }}\n  learn {{ algo = a2c, timesteps = 1000 }}\n}}\n",
+            conj.join(" && ")
+        ),
+    )
+    .unwrap();
+    let out = run(&["check", s(&task)]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+
+    let header: Vec<String> = (0..100).map(|i| format!("v[{i}]")).collect();
+    let csv = dir.join("wide.csv");
+    std::fs::write(
+        &csv,
+        format!("{}\n{}\n", header.join(","), vec!["1"; 100].join(",")),
+    )
+    .unwrap();
+    let out = run(&["eval", "--formula", "norm(v) > 0", "--trace", s(&csv)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out.stderr).contains("1 to 64"),
+        "{}",
+        text(&out.stderr)
+    );
+}
