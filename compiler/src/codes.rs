@@ -1,6 +1,6 @@
 //! Every diagnostic has a stable code. `stlc explain CODE` prints the long explanation.
 
-use crate::diagnostic::Severity;
+use crate::severity::Severity;
 
 macro_rules! codes {
     ($( $variant:ident = $code:literal, $sev:ident, $title:literal, $explain:literal; )*) => {

@@ -4,21 +4,7 @@
 use stlc_grammar::Span;
 
 use crate::codes::Code;
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Severity {
-    Warning,
-    Error,
-}
-
-impl Severity {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Severity::Warning => "warning",
-            Severity::Error => "error",
-        }
-    }
-}
+pub use crate::severity::Severity;
 
 /// A secondary label: another place in the file that explains the error.
 #[derive(Debug, Clone, PartialEq, Eq)]

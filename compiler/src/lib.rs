@@ -17,6 +17,7 @@ pub mod hir;
 pub mod ir;
 pub mod overrides;
 pub mod render;
+pub mod severity;
 pub mod show;
 pub mod source;
 pub mod suggest;
