@@ -56,4 +56,4 @@ def test_npz_task_with_vector_signal(tmp_path: Path) -> None:
     np.savez(path, hinge=hinge, to_handle=to_handle[:, :2])
     out = run("eval", "tasks/door.task", "--trace", str(path))
     assert out.returncode == 1
-    assert "`to_handle[2]` is missing" in out.stderr
+    assert "has shape (40, 2), but `to_handle` is a vec3: shape (N, 3)" in out.stderr
