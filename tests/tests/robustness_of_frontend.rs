@@ -90,6 +90,35 @@ proptest! {
         let _ = compile_formula(&text, &[("x".into(), Ty::Scalar), ("v".into(), Ty::Vec(3))], None);
     }
 
+    /// `--set` overrides (and Python's `overrides=`) are an entry point of their own:
+    /// any mix of blocks, keys, `=`, values and junk is a diagnostic in the override
+    /// text, never a panic, and every span points into the file or the overrides.
+    #[test]
+    fn override_soup_never_panics(sets in proptest::collection::vec(
+        (
+            proptest::sample::select(&["learn", "demos", "reward", "env", "lern", "", "learn.x"][..]),
+            proptest::sample::select(&[".timesteps", ".net", ".lr", ".seed", ".eval_seeds", ".source", ".model", ".frontier", ".", "", ".cycles"][..]),
+            proptest::sample::select(&["=", "", "==", " = "][..]),
+            proptest::collection::vec(proptest::sample::select(TOKENS), 0..6),
+        ),
+        0..5,
+    )) {
+        let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../tasks/door.task")).unwrap();
+        let texts: Vec<String> = sets
+            .iter()
+            .map(|(b, k, eq, v)| format!("{b}{k}{eq}{}", v.join(" ")))
+            .collect();
+        let overrides = stlc_compiler::Overrides::new("--set", texts);
+        let out = stlc_compiler::check_source_with(&src, None, &overrides);
+        let limit = src.len() + out.overrides.as_ref().map_or(0, |o| o.file.text.len() + 1);
+        for d in &out.diagnostics {
+            prop_assert!((d.span.end as usize) <= limit + src.len());
+        }
+        let file = stlc_compiler::SourceFile::new("door.task", src.clone());
+        let sources = stlc_compiler::render::Sources::new(&file, out.overrides.as_ref());
+        let _ = stlc_compiler::render::render_plain(sources, &out.diagnostics);
+    }
+
     #[test]
     fn soup_inside_a_task_never_panics(toks in proptest::collection::vec(proptest::sample::select(TOKENS), 0..80)) {
         let text = format!(
