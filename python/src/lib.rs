@@ -681,7 +681,7 @@ impl PyMonitor {
 /// PGA(τ) = Σν − λ·Σ_{i<j}|ν_i − ν_j| of one trajectory's normalised robustness.
 #[pyfunction]
 fn pga(values: Vec<f64>, lam: f64) -> PyResult<f64> {
-    guard(|| stlc_runtime::pga(&values, lam).map_err(value_err))
+    guard(|| stlc_alstl::pga(&values, lam).map_err(value_err))
 }
 
 /// PeGLearn over trajectories (rows: one normalised robustness per spec): the global
@@ -694,7 +694,7 @@ fn peglearn<'py>(
     eps: f64,
 ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
     guard(|| {
-        let r = stlc_runtime::peglearn(&trajectories, eps).map_err(value_err)?;
+        let r = stlc_alstl::peglearn(&trajectories, eps).map_err(value_err)?;
         let d = pyo3::types::PyDict::new(py);
         let edges: Vec<(usize, usize, f64)> = r
             .graph
@@ -723,7 +723,7 @@ fn update_frontier<'py>(
     eta: f64,
 ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
     guard(|| {
-        use stlc_runtime::{Statistic, UpdateStrategy};
+        use stlc_alstl::{Statistic, UpdateStrategy};
         let s = match strategy {
             "replace" => UpdateStrategy::Replace,
             "naive_merge" => UpdateStrategy::NaiveMerge,
@@ -736,7 +736,7 @@ fn update_frontier<'py>(
                 )))
             }
         };
-        let u = stlc_runtime::update_frontier(&frontier, &candidate, s, buffer_size, eta)
+        let u = stlc_alstl::update_frontier(&frontier, &candidate, s, buffer_size, eta)
             .map_err(value_err)?;
         let d = pyo3::types::PyDict::new(py);
         d.set_item("selected", u.selected.clone())?;

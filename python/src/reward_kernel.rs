@@ -1,7 +1,7 @@
 //! `_RewardKernel`: the per-step reward path of AL-STL training in one call, from the
 //! environment's reward inputs x (e.g. achieved and desired goal) to R(x): the task's
 //! signals computed from x (when the model reads signals), then the model's forward pass
-//! (`stlc_runtime::reward`). The Python path did the same in three layers of numpy
+//! (`stlc_alstl::reward`). The Python path did the same in three layers of numpy
 //! calls (≈ 80–90 µs per step for a 2 000-point GP; this takes 2–10 µs).
 
 use std::borrow::Cow;
@@ -9,8 +9,8 @@ use std::borrow::Cow;
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use stlc_alstl::reward::{Gp, GpScalars, Mlp, RewardModel};
 use stlc_compiler::{bindings, hir};
-use stlc_runtime::reward::{Gp, GpScalars, Mlp, RewardModel};
 
 use crate::{guard, value_err, PyTask};
 

@@ -6,7 +6,9 @@
 //!   online monitor, both by recomputing only what a new sample can change.
 //! - [`normalize`](mod@normalize): robustness into [−Δ, Δ].
 //!
-//! The input is a [`program::Program`], which the compiler produces.
+//! The input is a [`program::Program`], which the compiler produces. AL-STL's own
+//! computations (PeGLearn, PGA, the frontier update, the reward kernels) are not
+//! robustness: they live in the `stlc-alstl` crate.
 
 // The kernels index several buffers at offsets from one loop variable; iterator chains
 // would hide the window arithmetic that the comments explain.
@@ -17,19 +19,12 @@ pub mod eval;
 pub mod incremental;
 pub mod kernels;
 pub mod normalize;
-pub mod peglearn;
 pub mod program;
-pub mod reward;
 pub mod trace;
 pub mod vector;
 
 pub use eval::{evaluate, try_evaluate, try_evaluate_with, Evaluator};
 pub use incremental::{prefix_robustness, Incremental, Monitor};
 pub use normalize::{normalize, Normalization};
-pub use peglearn::{
-    ancestors, cumulative_fitness, edge_sum, global_graph, local_graph, node_sum, node_weights,
-    peglearn, pga, softmax, update_frontier, Argument, Edge, FrontierUpdate, Member, PegError,
-    PegLearn, PerformanceGraph, Statistic, UpdateStrategy,
-};
 pub use program::{Input, InputKind, NodeId, Op, Program, Root, Window};
 pub use trace::{Trace, TraceError};

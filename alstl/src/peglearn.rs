@@ -1088,8 +1088,8 @@ mod tests {
                         // Top p: nothing left out beats anything kept.
                         let kept = pick(&u);
                         let low = kept.iter().copied().fold(f64::INFINITY, f64::min);
-                        for k in 0..all.len() {
-                            if !u.selected.contains(&k) { prop_assert!(all[k] <= low); }
+                        for (k, &v) in all.iter().enumerate() {
+                            if !u.selected.contains(&k) { prop_assert!(v <= low); }
                         }
                     }
                     UpdateStrategy::StrategicMerge(_) => {
