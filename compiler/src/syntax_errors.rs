@@ -30,6 +30,13 @@ pub fn syntax_diagnostic(e: &SyntaxError, src: &str) -> Diagnostic {
                     .with_label("not part of the language")
                     .with_hint_opt(hint.map(str::to_string))
             }
+            LexErrorKind::NumberTooSmall => {
+                Diagnostic::error(Code::BadNumber, l.span, "number literal is too small")
+                    .with_label("rounds to 0 in a 64-bit float")
+                    .with_hint(
+                        "the smallest positive 64-bit float is about 5e-324; write 0 if you mean 0",
+                    )
+            }
             LexErrorKind::UnterminatedString => {
                 Diagnostic::error(Code::UnterminatedString, l.span, "unterminated string")
                     .with_label("this string has no closing `\"`")
@@ -45,7 +52,10 @@ pub fn syntax_diagnostic(e: &SyntaxError, src: &str) -> Diagnostic {
                 Diagnostic::error(Code::UnexpectedToken, *span, format!("unexpected {found}"))
                     .with_label(expected_label(expected));
             let text = &src[span.range()];
-            let prev = previous_token(src, span.start as usize);
+            let (prev, prev_text) = match previous_spanned(src, span.start as usize) {
+                Some((t, written)) => (Some(t), written),
+                None => (None, ""),
+            };
             if (text == "s" || text == "ms") && matches!(prev, Some(Tok::Number(_))) {
                 d = d.with_hint(format!(
                     "write the unit right after the number, without a space: `5{text}`"
@@ -76,6 +86,21 @@ pub fn syntax_diagnostic(e: &SyntaxError, src: &str) -> Diagnostic {
                 && text == ","
             {
                 d = d.with_hint("an interval has two bounds: `[a, b]`");
+            } else if text == ":" && expected.iter().any(|e| e == "`,`") {
+                // RTAMT and Python slices write `[0:10]`.
+                d = d.with_hint(
+                    "intervals are written with a comma: `[a, b]`, e.g. `always[0, 10]`",
+                );
+            } else if let Some(full) = short_operator(prev_text).filter(|_| {
+                matches!(
+                    text,
+                    "<" | "<=" | ">" | ">=" | "*" | "/" | "+" | ")" | "," | "]" | "["
+                )
+            }) {
+                // `G < 1`: a signal (or trace column) named like an operator.
+                d = d.with_hint(format!(
+                    "`{prev_text}` is the operator `{full}`, so it cannot name a signal; rename the signal (or the trace column)"
+                ));
             }
             d
         }
@@ -117,8 +142,23 @@ fn expected_label(expected: &[String]) -> String {
     }
 }
 
-fn previous_token(src: &str, offset: usize) -> Option<Tok<'_>> {
-    lexer::lex(&src[..offset]).0.last().map(|(_, t, _)| *t)
+/// The token before `offset`, and how it is written.
+fn previous_spanned(src: &str, offset: usize) -> Option<(Tok<'_>, &str)> {
+    let prefix = &src[..offset];
+    lexer::lex(prefix)
+        .0
+        .last()
+        .map(|&(l, t, r)| (t, &prefix[l..r]))
+}
+
+/// The one-letter spellings of temporal operators, which cannot be names.
+fn short_operator(written: &str) -> Option<&'static str> {
+    match written {
+        "G" => Some("always"),
+        "F" => Some("eventually"),
+        "U" => Some("until"),
+        _ => None,
+    }
 }
 
 /// The innermost bracket still open at the end of the file.

@@ -140,6 +140,19 @@ pub enum Tok<'src> {
 pub enum LexErrorKind {
     UnexpectedChar(char),
     UnterminatedString,
+    /// A number literal that is not zero but rounds to zero in 64-bit floating point
+    /// (`1e-400`): taken silently, `x > 1e-400` would be `x > 0`.
+    NumberTooSmall,
+}
+
+/// Whether a number literal (with or without a time unit) names a non-zero value that
+/// rounds to zero.
+fn underflows(text: &str) -> bool {
+    let digits = text.trim_end_matches(|c: char| c.is_ascii_alphabetic() && c != 'e' && c != 'E');
+    let digits = digits.strip_suffix("ms").unwrap_or(digits);
+    let mantissa = digits.split(['e', 'E']).next().unwrap_or("");
+    mantissa.chars().any(|c| matches!(c, '1'..='9'))
+        && digits.parse::<f64>().is_ok_and(|v| v == 0.0)
 }
 
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -160,6 +173,13 @@ pub fn lex(src: &str) -> (Vec<Spanned<'_>>, Vec<LexError>) {
     while let Some(res) = lexer.next() {
         let range = lexer.span();
         match res {
+            Ok(Tok::Number(text) | Tok::Duration(text)) if underflows(text) => {
+                errors.push(LexError {
+                    kind: LexErrorKind::NumberTooSmall,
+                    span: Span::new(range.start, range.end),
+                });
+                tokens.push((range.start, Tok::Error, range.end));
+            }
             Ok(tok) => tokens.push((range.start, tok, range.end)),
             Err(()) => {
                 let text = &src[range.clone()];

@@ -216,7 +216,10 @@ fn json_eval_errors_are_json() {
 }
 
 fn eval_formula(formula: &str, csv: &str) -> Output {
-    let dir = scratch("formula");
+    // Tests run in parallel: each call gets its own folder.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = scratch(&format!("formula-{n}"));
     let trace = dir.join("t.csv");
     std::fs::write(&trace, csv).unwrap();
     run(&[
@@ -676,4 +679,52 @@ fn long_chains_and_wide_vectors_stay_fast_or_are_refused() {
         "{}",
         text(&out.stderr)
     );
+}
+
+#[test]
+fn rtamt_style_intervals_and_operator_letters_as_names_get_hints() {
+    let out = eval_formula("always[0:10](x < 1)", "x\n1\n");
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        doc["diagnostics"][0]["hints"][0],
+        "intervals are written with a comma: `[a, b]`, e.g. `always[0, 10]`"
+    );
+    for (name, op) in [("G", "always"), ("F", "eventually")] {
+        let out = eval_formula(&format!("{name} < 1"), &format!("{name}\n1\n"));
+        let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let hint = doc["diagnostics"][0]["hints"][0]
+            .as_str()
+            .unwrap_or_default()
+            .to_string();
+        assert!(
+            hint.contains(&format!("`{name}` is the operator `{op}`")),
+            "{doc}"
+        );
+    }
+}
+
+#[test]
+fn a_number_that_rounds_to_zero_is_an_error_not_zero() {
+    for formula in ["x > 1e-400", "always[0, 1e-999s] (x > 0)"] {
+        let out = eval_formula(formula, "x\n1\n");
+        let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(doc["diagnostics"][0]["code"], "E0006", "{formula}: {doc}");
+        assert_eq!(
+            doc["diagnostics"][0]["message"],
+            "number literal is too small"
+        );
+    }
+    let out = run(&["check", "tasks/door.task", "--set", "learn.gamma=1e-400"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("E0006"), "{}", text(&out.stderr));
+    // Zero written any way, and the smallest subnormal, are numbers.
+    for formula in ["x > 0", "x > 0.0e5", "x > 5e-324"] {
+        let out = eval_formula(formula, "x\n1\n");
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{formula}: {}",
+            text(&out.stdout)
+        );
+    }
 }
