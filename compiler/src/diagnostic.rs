@@ -28,12 +28,40 @@ pub struct Diagnostic {
     pub hints: Vec<String>,
 }
 
+/// Longest message, label, note or hint, in characters. Messages quote names and values
+/// from the source, and a generated file can hold a 100 000-character identifier: the
+/// quote is cut, the diagnostic stays readable.
+pub const MAX_TEXT_CHARS: usize = 1000;
+
+fn capped(text: impl Into<String>) -> String {
+    let mut text = text.into();
+    // A quoted string or name may hold control characters (an ESC that would recolour or
+    // clear the terminal): they are shown escaped, as `\u{1b}`.
+    if text
+        .chars()
+        .any(|c| c.is_control() && !matches!(c, '\n' | '\t'))
+    {
+        text = text
+            .chars()
+            .map(|c| match c {
+                '\n' | '\t' => c.to_string(),
+                c if c.is_control() => c.escape_debug().to_string(),
+                c => c.to_string(),
+            })
+            .collect();
+    }
+    match text.char_indices().nth(MAX_TEXT_CHARS) {
+        Some((cut, _)) => format!("{}…", &text[..cut]),
+        None => text,
+    }
+}
+
 impl Diagnostic {
     pub fn error(code: Code, span: Span, message: impl Into<String>) -> Diagnostic {
         Diagnostic {
             code,
             severity: code.severity(),
-            message: message.into(),
+            message: capped(message),
             span,
             label: String::new(),
             secondary: vec![],
@@ -44,25 +72,25 @@ impl Diagnostic {
 
     /// The text under the primary caret.
     pub fn with_label(mut self, label: impl Into<String>) -> Self {
-        self.label = label.into();
+        self.label = capped(label);
         self
     }
 
     pub fn with_secondary(mut self, span: Span, message: impl Into<String>) -> Self {
         self.secondary.push(Label {
             span,
-            message: message.into(),
+            message: capped(message),
         });
         self
     }
 
     pub fn with_note(mut self, note: impl Into<String>) -> Self {
-        self.notes.push(note.into());
+        self.notes.push(capped(note));
         self
     }
 
     pub fn with_hint(mut self, hint: impl Into<String>) -> Self {
-        self.hints.push(hint.into());
+        self.hints.push(capped(hint));
         self
     }
 

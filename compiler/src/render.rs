@@ -1,5 +1,7 @@
 //! Renderers: rustc-style terminal text (codespan-reporting) and JSON for tools.
 
+use std::borrow::Cow;
+
 use codespan_reporting::diagnostic as cs;
 use codespan_reporting::files::SimpleFiles;
 use codespan_reporting::term;
@@ -38,14 +40,34 @@ impl<'a> Sources<'a> {
         }
     }
 
-    fn files(&self) -> SimpleFiles<&'a str, &'a str> {
+    fn files(&self) -> SimpleFiles<&'a str, Cow<'a, str>> {
         let mut files = SimpleFiles::new();
-        files.add(self.file.name.as_str(), self.file.text.as_str());
+        files.add(self.file.name.as_str(), printable(&self.file.text));
         if let Some(o) = self.overrides {
-            files.add(o.file.name.as_str(), o.file.text.as_str());
+            files.add(o.file.name.as_str(), printable(&o.file.text));
         }
         files
     }
+}
+
+/// The text as it may be echoed to a terminal: control characters other than tab and the
+/// line breaks (a NUL, an ESC starting an escape sequence that would clear the screen or
+/// recolour it, DEL, the C1 controls) become `?` (or `¿` for the two-byte C1 controls),
+/// so every byte offset, and so every span, stays where it was.
+fn printable(text: &str) -> Cow<'_, str> {
+    let unsafe_char = |c: char| c.is_control() && !matches!(c, '\t' | '\n' | '\r');
+    if !text.chars().any(unsafe_char) {
+        return Cow::Borrowed(text);
+    }
+    Cow::Owned(
+        text.chars()
+            .map(|c| match c {
+                c if !unsafe_char(c) => c,
+                c if c.len_utf8() == 1 => '?',
+                _ => '¿',
+            })
+            .collect(),
+    )
 }
 
 impl<'a> From<&'a SourceFile> for Sources<'a> {
@@ -102,6 +124,7 @@ fn long_line_excerpt(
         ""
     };
     let caret_at = lead.chars().count() + shown_before.chars().count();
+    let (shown_before, marked) = (printable(&shown_before), printable(&marked));
     Some(format!(
         "{}:{lno}:{col}: {what} (a line of {} characters, shown in part)\n{lead}{shown_before}{marked}{tail}\n{}{}",
         file.name,

@@ -21,10 +21,11 @@ pub fn syntax_diagnostic(e: &SyntaxError, src: &str) -> Diagnostic {
                     '≥' => Some("write `>=`"),
                     _ => None,
                 };
+                // Control characters (a NUL, an escape) are shown escaped, not raw.
                 let shown = if text.chars().count() == 1 {
-                    format!("unexpected character `{c}`")
+                    format!("unexpected character `{}`", c.escape_debug())
                 } else {
-                    format!("unexpected characters `{text}`")
+                    format!("unexpected characters `{}`", text.escape_debug())
                 };
                 Diagnostic::error(Code::UnexpectedChar, l.span, shown)
                     .with_label("not part of the language")

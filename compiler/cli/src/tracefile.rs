@@ -300,6 +300,9 @@ pub fn read_npz(bytes: &[u8]) -> Result<TraceData, String> {
                     MAX_TRACE_BYTES >> 20
                 )
             })?;
+        if arrays.iter().any(|(n, _)| *n == name) {
+            return Err(format!("array `{name}` appears twice in the archive"));
+        }
         let array = parse_npy(&data).map_err(|e| format!("array `{name}`: {e}"))?;
         arrays.push((name.clone(), array.shape.clone()));
         match array.shape.as_slice() {

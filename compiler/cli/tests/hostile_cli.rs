@@ -728,3 +728,58 @@ fn a_number_that_rounds_to_zero_is_an_error_not_zero() {
         );
     }
 }
+
+#[test]
+fn quotes_from_the_source_are_cut_and_control_characters_escaped() {
+    let long = "a".repeat(100_000);
+    let out = eval_formula(&format!("x < {long}"), "x\n1\n");
+    assert!(out.stdout.len() < 8_000, "{} bytes", out.stdout.len());
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let message = doc["diagnostics"][0]["message"].as_str().unwrap();
+    assert!(
+        message.ends_with('…') && message.chars().count() <= 1001,
+        "{message}"
+    );
+
+    let dir = scratch("nul");
+    let task = dir.join("nul.task");
+    std::fs::write(&task, "task t {\u{0} }").unwrap();
+    let err = text(&run(&["check", s(&task)]).stderr);
+    assert!(err.contains("unexpected character `\\0`"), "{err}");
+    assert!(!err.contains('\u{0}'), "{err}");
+}
+
+#[test]
+fn an_npz_with_two_arrays_of_one_name_is_refused() {
+    let dir = scratch("dup");
+    let path = dir.join("dup.npz");
+    let file = std::fs::File::create(&path).unwrap();
+    let mut zip = zip::ZipWriter::new(file);
+    let opts =
+        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    for v in [1.0, 2.0] {
+        // The zip crate refuses a duplicate name, so the second has another spelling of it.
+        let name = if v == 1.0 { "x.npy" } else { "x" };
+        zip.start_file(name, opts).unwrap();
+        zip.write_all(&npy(&[1], &[v])).unwrap();
+    }
+    zip.finish().unwrap();
+    let out = run(&["eval", "--formula", "x > 0", "--trace", s(&path)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out.stderr).contains("appears twice"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn escape_sequences_in_a_file_never_reach_the_terminal() {
+    let dir = scratch("esc");
+    let task = dir.join("esc.task");
+    std::fs::write(&task, "task t {\n  spec s = always (x \u{1b}[2J< 1)\n}\n").unwrap();
+    let err = text(&run(&["check", s(&task)]).stderr);
+    assert!(err.contains("E0001"), "{err}");
+    assert!(!err.contains('\u{1b}'), "{err}");
+    assert!(err.contains("?[2J"), "{err}");
+}
