@@ -1,5 +1,5 @@
 //! Language-server latency (a benchmark, not a test):
-//! `cargo bench -p stlc-compiler --bench lsp_latency`. In process over
+//! `cargo bench -p stlc-lsp --bench lsp_latency`. In process over
 //! `Connection::memory()`: opens a generated 1 000-line task, then applies single-character
 //! edits (alternately breaking and fixing an observation name) and times each from sending
 //! `didChange` to receiving its `publishDiagnostics`. Prints min / median / max; the
