@@ -73,9 +73,6 @@ class _Setting:
     source text to parse back). It prints, and compares equal to, the way it is written in
     a task file, so `task.learn.frontier == "merge(mean)"` reads naturally."""
 
-    def __str__(self) -> str:  # pragma: no cover - every subclass defines it
-        raise NotImplementedError
-
     def __eq__(self, other: object) -> bool:
         if isinstance(other, str):
             return str(self).replace(" ", "") == other.replace(" ", "")
