@@ -70,6 +70,19 @@ const fn opt(
     }
 }
 
+/// The task file, the first positional of every command; `unless` names the option that
+/// makes it optional (`run --resume DIR`).
+const fn task_arg(help: &'static str, unless: Option<&'static str>) -> ArgSpec {
+    ArgSpec {
+        name: "task",
+        positional: true,
+        value: ArgValue::Path,
+        metavar: "TASK",
+        help,
+        unless,
+    }
+}
+
 const SET: ArgSpec = opt(
     "set",
     ArgValue::Text { repeat: true },
@@ -84,14 +97,10 @@ pub const RUN: CommandSpec = CommandSpec {
     name: "run",
     about: "Learn a reward and a policy for a task with AL-STL.",
     args: &[
-        ArgSpec {
-            name: "task",
-            positional: true,
-            value: ArgValue::Path,
-            metavar: "TASK",
-            help: "The task file (with --resume: the run directory's own copy).",
-            unless: Some("resume"),
-        },
+        task_arg(
+            "The task file (with --resume: the run directory's own copy).",
+            Some("resume"),
+        ),
         opt(
             "out",
             ArgValue::Path,
@@ -124,14 +133,7 @@ pub const DEMOS: CommandSpec = CommandSpec {
     name: "demos",
     about: "Generate a task's demonstration set (scripted controller or RL expert): exactly SUCCESSFUL of COUNT succeed, written as .npz + .json.",
     args: &[
-        ArgSpec {
-            name: "task",
-            positional: true,
-            value: ArgValue::Path,
-            metavar: "TASK",
-            help: "The task file.",
-            unless: None,
-        },
+        task_arg("The task file.", None),
         opt(
             "count",
             ArgValue::Int { min: 1 },

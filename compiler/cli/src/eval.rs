@@ -24,17 +24,11 @@ struct Failure {
 }
 
 impl Failure {
-    fn usage(message: impl Into<String>) -> Failure {
+    /// A failure with a message only: `EXIT_USAGE` (bad arguments, unreadable files) or
+    /// `EXIT_ERRORS` (a trace or formula that is wrong).
+    fn new(code: u8, message: impl Into<String>) -> Failure {
         Failure {
-            code: EXIT_USAGE,
-            message: message.into(),
-            diagnostics: None,
-        }
-    }
-
-    fn errors(message: impl Into<String>) -> Failure {
-        Failure {
-            code: EXIT_ERRORS,
+            code,
             message: message.into(),
             diagnostics: None,
         }
@@ -61,44 +55,53 @@ impl Failure {
     }
 }
 
-pub fn run(
-    task: Option<&Path>,
-    formula: Option<&str>,
-    trace_path: &Path,
-    all: bool,
-    dt: Option<f64>,
-    as_json: bool,
-) -> u8 {
-    match evaluate_trace(task, formula, trace_path, all, dt, as_json) {
+/// What `stlc eval` was asked to do.
+pub struct Request<'a> {
+    pub task: Option<&'a Path>,
+    pub formula: Option<&'a str>,
+    pub trace: &'a Path,
+    /// The whole robustness signal, not only the value at t = 0.
+    pub all: bool,
+    /// Seconds per sample, for durations in an ad-hoc formula.
+    pub dt: Option<f64>,
+    pub as_json: bool,
+}
+
+pub fn run(r: &Request<'_>) -> u8 {
+    match evaluate_trace(r) {
         Ok(()) => 0,
-        Err(f) => f.report(as_json),
+        Err(f) => f.report(r.as_json),
     }
 }
 
-fn evaluate_trace(
-    task: Option<&Path>,
-    formula: Option<&str>,
-    trace_path: &Path,
-    all: bool,
-    dt: Option<f64>,
-    as_json: bool,
-) -> Result<(), Failure> {
+fn evaluate_trace(r: &Request<'_>) -> Result<(), Failure> {
+    let &Request {
+        task,
+        formula,
+        trace: trace_path,
+        all,
+        dt,
+        as_json,
+    } = r;
     if let Some(dt) = dt {
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(Failure::usage(format!(
-                "--dt must be a positive number of seconds, found {dt}"
-            )));
+            return Err(Failure::new(
+                EXIT_USAGE,
+                format!("--dt must be a positive number of seconds, found {dt}"),
+            ));
         }
     }
     let data = match tracefile::read(trace_path) {
         Ok(d) => d,
-        Err(e @ tracefile::TraceFileError::Io(..)) => return Err(Failure::usage(e.to_string())),
-        Err(e) => return Err(Failure::errors(e.to_string())),
+        Err(e @ tracefile::TraceFileError::Io(..)) => {
+            return Err(Failure::new(EXIT_USAGE, e.to_string()))
+        }
+        Err(e) => return Err(Failure::new(EXIT_ERRORS, e.to_string())),
     };
     let (program, specs) = match (task, formula) {
         (_, Some(f)) => {
             data.check_vectors()
-                .map_err(|m| Failure::errors(format!("{}: {m}", trace_path.display())))?;
+                .map_err(|m| Failure::new(EXIT_ERRORS, format!("{}: {m}", trace_path.display())))?;
             let signals = data.signals();
             match compile_formula(f, &signals, dt) {
                 Ok(adhoc) => (ir::lower_formula(&adhoc, true), None),
@@ -112,7 +115,8 @@ fn evaluate_trace(
             }
         }
         (Some(path), None) => {
-            let (file, out) = check_path(path).map_err(|e| Failure::usage(e.to_string()))?;
+            let (file, out) =
+                check_path(path).map_err(|e| Failure::new(EXIT_USAGE, e.to_string()))?;
             let Some(task) = out.task else {
                 return Err(Failure {
                     code: EXIT_ERRORS,
@@ -122,7 +126,7 @@ fn evaluate_trace(
             };
             (ir::lower_task(&task, true), Some(task))
         }
-        (None, None) => return Err(Failure::usage("give a task file or --formula")),
+        (None, None) => return Err(Failure::new(EXIT_USAGE, "give a task file or --formula")),
     };
     if let Some(task) = &specs {
         // Only the signals the specs read must be in the trace, each with its declared
@@ -134,7 +138,7 @@ fn evaluate_trace(
             .map(|s| (s.name.clone(), s.ty))
             .collect();
         data.check_shapes(&declared)
-            .map_err(|m| Failure::errors(format!("{}: {m}", trace_path.display())))?;
+            .map_err(|m| Failure::new(EXIT_ERRORS, format!("{}: {m}", trace_path.display())))?;
     }
     let len = data.columns.first().map_or(0, |c| c.values.len());
     let trace = if program.inputs.is_empty() {
@@ -144,13 +148,18 @@ fn evaluate_trace(
     };
     let trace = match trace {
         Ok(t) if t.is_empty() => {
-            return Err(Failure::errors(format!(
-                "`{}` has no samples",
-                trace_path.display()
-            )))
+            return Err(Failure::new(
+                EXIT_ERRORS,
+                format!("`{}` has no samples", trace_path.display()),
+            ))
         }
         Ok(t) => t,
-        Err(e) => return Err(Failure::errors(format!("{}: {e}", trace_path.display()))),
+        Err(e) => {
+            return Err(Failure::new(
+                EXIT_ERRORS,
+                format!("{}: {e}", trace_path.display()),
+            ))
+        }
     };
     let signals = evaluate(&program, &trace);
     match specs {

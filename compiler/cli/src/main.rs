@@ -208,14 +208,14 @@ fn run(cli: Cli) -> u8 {
             all,
             dt,
             format,
-        } => eval::run(
-            task.as_deref(),
-            formula.as_deref(),
-            &trace,
+        } => eval::run(&eval::Request {
+            task: task.as_deref(),
+            formula: formula.as_deref(),
+            trace: &trace,
             all,
             dt,
-            format == Format::Json,
-        ),
+            as_json: format == Format::Json,
+        }),
         Command::Show { file, format, set } => {
             show_task(&file, format, &Overrides::new("--set", set))
         }

@@ -18,6 +18,24 @@ fn run(args: &[&str]) -> Output {
     stlc().args(args).output().expect("run stlc")
 }
 
+/// Runs stlc with `input` on its stdin.
+fn run_with_stdin(args: &[&str], input: &str) -> Output {
+    let mut child = stlc()
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn stlc");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(input.as_bytes())
+        .expect("write stdin");
+    child.wait_with_output().expect("wait")
+}
+
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
@@ -114,20 +132,7 @@ fn check_reads_stdin() {
         "{ROOT}/tests/fixtures/diagnostics/18_unknown_obs_field.task"
     ))
     .unwrap();
-    let mut child = stlc()
-        .args(["check", "-"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(src.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
+    let out = run_with_stdin(&["check", "-"], &src);
     assert_eq!(out.status.code(), Some(1));
     let err = text(&out.stderr);
     assert!(err.contains("<stdin>:3:30"), "{err}");
@@ -628,20 +633,7 @@ fn norms_of_extreme_vectors_are_exact() {
 #[test]
 fn fmt_keeps_comments_ended_by_a_lone_carriage_return() {
     let src = "task lake {\n  env gymnasium \"FrozenLake-v1\" {}\n  signal g: scalar = obs.goal_dist\n  spec reach // c\r= eventually (g < 0.5) // d\n}\n";
-    let mut child = stlc()
-        .args(["fmt", "-"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(src.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
+    let out = run_with_stdin(&["fmt", "-"], src);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let formatted = text(&out.stdout);
     assert!(formatted.contains("// c\n"), "{formatted}");
