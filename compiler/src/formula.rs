@@ -7,7 +7,7 @@ use crate::check::expr::{Mode, Scope, SignalEntry};
 use crate::codes::Code;
 use crate::diagnostic::{Diagnostic, Sink};
 use crate::hir::Formula;
-use crate::syntax_errors::syntax_diagnostic;
+use crate::syntax_errors::syntax_diagnostics;
 use crate::types::Ty;
 
 /// A formula checked against the caller's signals.
@@ -30,8 +30,8 @@ pub fn compile_formula(
 ) -> Result<AdHocFormula, Vec<Diagnostic>> {
     let mut sink = Sink::default();
     let parsed = parse_formula(src);
-    for e in &parsed.errors {
-        sink.push(syntax_diagnostic(e, src));
+    for d in syntax_diagnostics(&parsed.errors, src) {
+        sink.push(d);
     }
     let entries: Vec<SignalEntry> = signals
         .iter()

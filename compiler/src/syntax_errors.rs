@@ -5,7 +5,23 @@ use stlc_grammar::{lexer, LexErrorKind, Span, SyntaxError, Tok};
 use crate::codes::Code;
 use crate::diagnostic::Diagnostic;
 
+/// The diagnostics of a text's syntax errors. The text is lexed once for all of them
+/// (the hints look at the token before each error): a file with 20 000 syntax errors
+/// used to be lexed 20 000 times.
+pub fn syntax_diagnostics(errors: &[SyntaxError], src: &str) -> Vec<Diagnostic> {
+    if errors.is_empty() {
+        return Vec::new();
+    }
+    let tokens = lexer::lex(src).0;
+    errors.iter().map(|e| diagnostic(e, src, &tokens)).collect()
+}
+
+/// The diagnostic of one syntax error.
 pub fn syntax_diagnostic(e: &SyntaxError, src: &str) -> Diagnostic {
+    diagnostic(e, src, &lexer::lex(src).0)
+}
+
+fn diagnostic(e: &SyntaxError, src: &str, tokens: &[lexer::Spanned<'_>]) -> Diagnostic {
     match e {
         SyntaxError::Lex(l) => match l.kind {
             LexErrorKind::UnexpectedChar(c) => {
@@ -53,7 +69,7 @@ pub fn syntax_diagnostic(e: &SyntaxError, src: &str) -> Diagnostic {
                 Diagnostic::error(Code::UnexpectedToken, *span, format!("unexpected {found}"))
                     .with_label(expected_label(expected));
             let text = &src[span.range()];
-            let (prev, prev_text) = match previous_spanned(src, span.start as usize) {
+            let (prev, prev_text) = match previous_spanned(tokens, src, span.start as usize) {
                 Some((t, written)) => (Some(t), written),
                 None => (None, ""),
             };
@@ -108,7 +124,7 @@ pub fn syntax_diagnostic(e: &SyntaxError, src: &str) -> Diagnostic {
         SyntaxError::UnexpectedEof { span, expected } => {
             let mut d = Diagnostic::error(Code::UnexpectedEof, *span, "unexpected end of file")
                 .with_label(expected_label(expected));
-            if let Some((open, close)) = unclosed(src) {
+            if let Some((open, close)) = unclosed(tokens) {
                 d = d
                     .with_secondary(
                         open,
@@ -143,13 +159,16 @@ fn expected_label(expected: &[String]) -> String {
     }
 }
 
-/// The token before `offset`, and how it is written.
-fn previous_spanned(src: &str, offset: usize) -> Option<(Tok<'_>, &str)> {
-    let prefix = &src[..offset];
-    lexer::lex(prefix)
-        .0
-        .last()
-        .map(|&(l, t, r)| (t, &prefix[l..r]))
+/// The token that ends at or before `offset`, and how it is written.
+fn previous_spanned<'s>(
+    tokens: &[lexer::Spanned<'s>],
+    src: &'s str,
+    offset: usize,
+) -> Option<(Tok<'s>, &'s str)> {
+    let before = tokens.partition_point(|&(_, _, r)| r <= offset);
+    before
+        .checked_sub(1)
+        .map(|i| (tokens[i].1, &src[tokens[i].0..tokens[i].2]))
 }
 
 /// The one-letter spellings of temporal operators, which cannot be names.
@@ -163,9 +182,9 @@ fn short_operator(written: &str) -> Option<&'static str> {
 }
 
 /// The innermost bracket still open at the end of the file.
-fn unclosed(src: &str) -> Option<(Span, char)> {
+fn unclosed(tokens: &[lexer::Spanned<'_>]) -> Option<(Span, char)> {
     let mut stack: Vec<(Span, char)> = Vec::new();
-    for (l, t, r) in lexer::lex(src).0 {
+    for &(l, t, r) in tokens {
         match t {
             Tok::LBrace => stack.push((Span::new(l, r), '}')),
             Tok::LParen => stack.push((Span::new(l, r), ')')),

@@ -775,3 +775,26 @@ fn escape_sequences_in_a_file_never_reach_the_terminal() {
     assert!(!err.contains('\u{1b}'), "{err}");
     assert!(err.contains("?[2J"), "{err}");
 }
+
+#[test]
+fn many_syntax_errors_are_reported_in_linear_time() {
+    // 20 000 syntax errors: the hints used to lex the text again for each one.
+    let dir = scratch("many-errors");
+    let task = dir.join("many.task");
+    std::fs::write(
+        &task,
+        format!("task t {{\n{}}}\n", "  spec s = ) \n".repeat(20_000)),
+    )
+    .unwrap();
+    let start = std::time::Instant::now();
+    let out = run(&["check", "--format", "json", s(&task)]);
+    assert_eq!(out.status.code(), Some(1));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        doc["errors"].as_u64().unwrap() >= 20_000,
+        "{}",
+        doc["errors"]
+    );
+    // No timing threshold (the machine may be loaded): the elapsed time is only printed.
+    eprintln!("20 000 syntax errors in {:?}", start.elapsed());
+}

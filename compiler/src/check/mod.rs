@@ -15,7 +15,7 @@ use crate::envs::{self, EnvSchema};
 use crate::hir::{self, Binding, Formula, Term};
 use crate::overrides::{self, OverrideSource, Overrides};
 use crate::suggest;
-use crate::syntax_errors::syntax_diagnostic;
+use crate::syntax_errors::syntax_diagnostics;
 use crate::types::Ty;
 use expr::{Checked, Mode, Scope, SignalEntry};
 
@@ -86,8 +86,8 @@ fn check_source_in(
     let mut sink = Sink::default();
     let mut parsed = g::parse_file(src);
     let had_syntax_errors = !parsed.errors.is_empty();
-    for e in &parsed.errors {
-        sink.push(syntax_diagnostic(e, src));
+    for d in syntax_diagnostics(&parsed.errors, src) {
+        sink.push(d);
     }
     let set = overrides::apply(&mut parsed.tree, src.len(), overrides, &mut sink);
     let tasks = &parsed.tree.tasks;
