@@ -49,25 +49,36 @@ impl TraceData {
             .map(|c| c.values.as_slice())
     }
 
+    /// The component indices of each vector among the columns (`v[0]`, `v[2]` → `v: [0, 2]`),
+    /// sorted.
+    fn components(&self) -> BTreeMap<&str, Vec<usize>> {
+        let mut vectors: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+        for (base, i) in self.columns.iter().filter_map(|c| split_component(&c.name)) {
+            vectors.entry(base).or_default().push(i);
+        }
+        for idx in vectors.values_mut() {
+            idx.sort_unstable();
+        }
+        vectors
+    }
+
     /// The signals the columns make up: `v[0]`, `v[1]`, … form a `vec2` named `v`.
     pub fn signals(&self) -> Vec<(String, Ty)> {
-        let mut vectors: BTreeMap<String, Vec<usize>> = BTreeMap::new();
-        let mut out = Vec::new();
-        for c in &self.columns {
-            if let Some((base, idx)) = split_component(&c.name) {
-                vectors.entry(base.to_string()).or_default().push(idx);
-            } else {
-                out.push((
+        let mut out: Vec<(String, Ty)> = self
+            .columns
+            .iter()
+            .filter(|c| split_component(&c.name).is_none())
+            .map(|c| {
+                (
                     c.name.clone(),
                     if c.is_bool { Ty::Bool } else { Ty::Scalar },
-                ));
-            }
-        }
-        for (base, mut idx) in vectors {
-            idx.sort_unstable();
+                )
+            })
+            .collect();
+        for (base, idx) in self.components() {
             // Only a complete run v[0..k] is a vector; anything else stays scalar columns.
             if idx.iter().enumerate().all(|(i, &k)| i == k) {
-                out.push((base, Ty::Vec(idx.len())));
+                out.push((base.to_string(), Ty::Vec(idx.len())));
             }
         }
         out
@@ -79,19 +90,12 @@ impl TraceData {
     /// complete run of components `v[0]` … `v[k-1]`, each once, and no name is both a
     /// column and a vector. Anything else would silently drop or shadow columns.
     pub fn check_vectors(&self) -> Result<(), String> {
-        let mut vectors: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
-        for c in &self.columns {
-            if let Some((base, i)) = split_component(&c.name) {
-                vectors.entry(base).or_default().push(i);
-            }
-        }
-        for (base, mut idx) in vectors {
+        for (base, idx) in self.components() {
             if self.columns.iter().any(|c| c.name == base) {
                 return Err(format!(
                     "`{base}` is both a column and a vector (`{base}[i]` columns): rename one"
                 ));
             }
-            idx.sort_unstable();
             if idx.len() > MAX_VECTOR_WIDTH {
                 return Err(format!(
                     "vector `{base}` has {} components; a vector signal has 1 to {MAX_VECTOR_WIDTH}",
@@ -116,16 +120,10 @@ impl TraceData {
     /// columns `v[0]` … `v[K-1]` (an `(N, K)` array). A wider vector is an error, not
     /// truncated; a signal with no columns at all is left to the caller ("missing").
     pub fn check_shapes(&self, declared: &[(String, Ty)]) -> Result<(), String> {
+        let vectors = self.components();
         for (name, ty) in declared {
             let plain = self.columns.iter().any(|c| &c.name == name);
-            let mut comps: Vec<usize> = self
-                .columns
-                .iter()
-                .filter_map(|c| split_component(&c.name))
-                .filter(|(base, _)| base == name)
-                .map(|(_, i)| i)
-                .collect();
-            comps.sort_unstable();
+            let comps = vectors.get(name.as_str()).cloned().unwrap_or_default();
             if !plain && comps.is_empty() {
                 continue;
             }
