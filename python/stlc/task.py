@@ -268,10 +268,10 @@ class Monitor:
         """One sample as numbers in `inputs` order."""
         # Called once per environment step: a float64 array of the right shape (what the
         # wrappers pass) goes straight through; anything else gets the full checks.
-        fast = type(values) is np.ndarray and values.dtype == np.float64 and values.flags.c_contiguous
-        if fast and values.shape == (len(self._inputs),):
-            self._m.push(values)
-            return
+        if isinstance(values, np.ndarray) and type(values) is np.ndarray:
+            if values.dtype == np.float64 and values.flags.c_contiguous and values.shape == (len(self._inputs),):
+                self._m.push(values)
+                return
         a = _checks.float_array("values", values, allow_bool=self._all_bool)
         if a.shape != (len(self._inputs),):
             raise ValueError(
