@@ -269,7 +269,11 @@ class Monitor:
         # Called once per environment step: a float64 array of the right shape (what the
         # wrappers pass) goes straight through; anything else gets the full checks.
         if isinstance(values, np.ndarray) and type(values) is np.ndarray:
-            if values.dtype == np.float64 and values.flags.c_contiguous and values.shape == (len(self._inputs),):
+            if (
+                values.dtype == np.float64
+                and values.flags.c_contiguous
+                and values.shape == (len(self._inputs),)
+            ):
                 self._m.push(values)
                 return
         a = _checks.float_array("values", values, allow_bool=self._all_bool)
