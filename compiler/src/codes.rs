@@ -149,6 +149,8 @@ codes! {
         "A file named in the task does not exist. Paths are relative to the task file.";
     ConflictingSettings = "E0067", Error, "conflicting settings",
         "Two settings say the same thing in different ways, so one of them would be ignored. `demos.source = file(\"x.npz\")` names the file the demonstrations are read from, which is also where they are stored: do not give `demos.path` as well.";
+    NeedsReplayBuffer = "E0068", Error, "setting needs an off-policy algorithm",
+        "`learn.backend = sbx` and `learn.demo_buffer` concern the replay buffer and the update of SAC and TQC; A2C and PPO learn from fresh rollouts and always run on Stable-Baselines3.";
     // ---- command line
     BadOverride = "E0070", Error, "invalid override",
         "An override (`stlc check --set block.key=value`, or `overrides=` in Python) names a block (`demos`, `reward`, `learn`) or `env`, a dot, a key, `=` and a value written as in a task file: `--set learn.timesteps=10000`, `--set learn.frontier='merge(min)'`, `--set env.reward_type='\"dense\"'`. The value is checked exactly as if it were written in the file.";

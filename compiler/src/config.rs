@@ -275,6 +275,11 @@ pub const LEARN_KEYS: &[KeySpec] = &[
     KeySpec::new("normalize_obs", ValueKind::Bool, "Normalise observations (VecNormalize).", "true"),
     KeySpec::new("normalize_reward", ValueKind::Bool, "Normalise rewards (VecNormalize).", "true"),
     KeySpec::new("seed", int(0, MAX_SEED), "Training seed.", "0"),
+    KeySpec::new("backend", ValueKind::Sym(&["sb3", "sbx"]), "Implementation of SAC and TQC: Stable-Baselines3 (torch) or SBX (JAX, the same algorithms with faster updates on a CPU). A2C and PPO always use Stable-Baselines3.", "sb3"),
+    KeySpec::new("threads", int(1, 256), "CPU threads of the policy updates (torch or XLA) and the reward model.", "1"),
+    KeySpec::new("demo_buffer", ValueKind::Sym(&["off", "prefill", "symmetric"]), "Demonstrations (and frontier episodes) in the replay buffer, with their learned rewards, relabelled on every refit: `off` (the paper's algorithm), `prefill` (stored once, like any other transition), `symmetric` (kept apart; half of each minibatch is drawn from them, as RLPD). Off-policy algorithms only.", "off"),
+    KeySpec::new("curve_every", int(0, MAX_STEPS), "Evaluate the deterministic policy every this many steps during training (one episode per evaluation seed, `curve_episodes` each), for the learning curve of the report; 0 evaluates only at the end.", "0"),
+    KeySpec::new("curve_episodes", int(1, MAX_EPISODES), "Episodes per evaluation seed at each point of the learning curve.", "1"),
     KeySpec::new("eval_episodes", int(1, MAX_EPISODES), "Evaluation episodes per seed.", "20"),
     KeySpec::new("eval_seeds", ValueKind::IntList { min: 0, max: MAX_SEED }, "Evaluation seeds.", "[0, 1, 2, 3, 4]"),
 ];

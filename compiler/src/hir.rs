@@ -245,6 +245,43 @@ impl Algo {
     }
 }
 
+/// Which library runs SAC and TQC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    Sb3,
+    Sbx,
+}
+
+impl Backend {
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Sb3 => "sb3",
+            Backend::Sbx => "sbx",
+        }
+    }
+}
+
+/// Where demonstrations go in the replay buffer (`learn.demo_buffer`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DemoBuffer {
+    /// Not at all: the paper's algorithm.
+    Off,
+    /// Stored once with the other transitions.
+    Prefill,
+    /// Kept apart; half of each minibatch comes from them.
+    Symmetric,
+}
+
+impl DemoBuffer {
+    pub fn name(self) -> &'static str {
+        match self {
+            DemoBuffer::Off => "off",
+            DemoBuffer::Prefill => "prefill",
+            DemoBuffer::Symmetric => "symmetric",
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Statistic {
     Min,
@@ -299,6 +336,11 @@ pub struct LearnConfig {
     pub normalize_obs: bool,
     pub normalize_reward: bool,
     pub seed: u64,
+    pub backend: Backend,
+    pub threads: u32,
+    pub demo_buffer: DemoBuffer,
+    pub curve_every: u64,
+    pub curve_episodes: u32,
     pub eval_episodes: u32,
     pub eval_seeds: Vec<u64>,
 }

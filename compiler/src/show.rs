@@ -325,8 +325,27 @@ pub fn text(task: &Task) -> String {
     );
     let _ = writeln!(
         o,
-        "    evaluation: {} episodes × seeds {:?}",
-        l.eval_episodes, l.eval_seeds
+        "    backend {}, {} thread{}, demonstrations in the replay buffer: {}",
+        l.backend.name(),
+        l.threads,
+        if l.threads == 1 { "" } else { "s" },
+        l.demo_buffer.name()
+    );
+    let _ = writeln!(
+        o,
+        "    evaluation: {} episodes × seeds {:?}{}",
+        l.eval_episodes,
+        l.eval_seeds,
+        if l.curve_every > 0 {
+            format!(
+                "; learning curve every {} steps ({} episode{} per seed)",
+                l.curve_every,
+                l.curve_episodes,
+                if l.curve_episodes == 1 { "" } else { "s" }
+            )
+        } else {
+            String::new()
+        }
     );
     o
 }
@@ -421,6 +440,11 @@ pub fn json(task: &Task) -> serde_json::Value {
             "normalize_obs": task.learn.normalize_obs,
             "normalize_reward": task.learn.normalize_reward,
             "seed": task.learn.seed,
+            "backend": task.learn.backend.name(),
+            "threads": task.learn.threads,
+            "demo_buffer": task.learn.demo_buffer.name(),
+            "curve_every": task.learn.curve_every,
+            "curve_episodes": task.learn.curve_episodes,
             "eval_episodes": task.learn.eval_episodes,
             "eval_seeds": task.learn.eval_seeds,
         },

@@ -177,6 +177,13 @@ class LearnConfig:
     normalize_obs: bool
     normalize_reward: bool
     seed: int
+    # "sb3" or "sbx": the library that runs SAC / TQC.
+    backend: str
+    threads: int
+    # "off", "prefill" or "symmetric": demonstrations in the replay buffer.
+    demo_buffer: str
+    curve_every: int
+    curve_episodes: int
     eval_episodes: int
     eval_seeds: tuple[int, ...]
 

@@ -11,7 +11,7 @@ use crate::config::{self, Const, Setting};
 use crate::diagnostic::{Diagnostic, Sink};
 use crate::envs::{ActionSpace, EnvSchema};
 use crate::hir::{
-    Algo, DemoSource, DemosConfig, FrontierUpdate, LearnConfig, Normalization, RewardConfig,
+    Algo, Backend, DemoBuffer, DemoSource, DemosConfig, FrontierUpdate, LearnConfig, Normalization, RewardConfig,
     RewardFeatures, RewardForm, RewardModel, Signal, Statistic,
 };
 use crate::suggest;
@@ -359,6 +359,27 @@ impl BlockChecker<'_> {
                 }
             }
         }
+        if let Some(algo) = algo.filter(|a| !a.off_policy()) {
+            for (key, off) in [("backend", "sb3"), ("demo_buffer", "off")] {
+                if let (Some(set), Some(word)) = (s.get(key), get.word(key)) {
+                    if word != off {
+                        self.sink.push(
+                            Diagnostic::error(
+                                Code::NeedsReplayBuffer,
+                                set.span,
+                                format!(
+                                    "`{key} = {word}` needs an off-policy algorithm, and `{}` is on-policy",
+                                    algo.name()
+                                ),
+                            )
+                            .with_label("only for SAC and TQC")
+                            .with_secondary(s["algo"].span, "on-policy algorithm")
+                            .with_hint(format!("remove `{key}`, or use `algo = sac` or `algo = tqc`")),
+                        );
+                    }
+                }
+            }
+        }
         let timesteps = get.int("timesteps", 0);
         let cycles = get.int("cycles", 5);
         if let (Some(t), true) = (s.get("timesteps"), timesteps > 0) {
@@ -434,6 +455,18 @@ impl BlockChecker<'_> {
             normalize_obs: get.flag("normalize_obs", true),
             normalize_reward: get.flag("normalize_reward", true),
             seed: get.int("seed", 0),
+            backend: match get.word("backend") {
+                Some("sbx") => Backend::Sbx,
+                _ => Backend::Sb3,
+            },
+            threads: get.int("threads", 1) as u32,
+            demo_buffer: match get.word("demo_buffer") {
+                Some("prefill") => DemoBuffer::Prefill,
+                Some("symmetric") => DemoBuffer::Symmetric,
+                _ => DemoBuffer::Off,
+            },
+            curve_every: get.int("curve_every", 0),
+            curve_episodes: get.int("curve_episodes", 1) as u32,
             eval_episodes: get.int("eval_episodes", 20) as u32,
             eval_seeds: get
                 .ints("eval_seeds")

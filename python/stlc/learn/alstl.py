@@ -132,20 +132,18 @@ def run(
     (`resume_overrides`, the `--set` values that did it, are recorded in config.json). A
     finished run is not run again: its summary is returned as it is. A directory with no
     finished cycle starts over. `warn` gets the warnings (default: stderr)."""
-    import torch
-
+    from . import curve as learning_curve
     from . import evaluate, report, training
+    from .buffers import prefill
     from .reward import infer_rewards, make_reward_model
 
     say_warning: Log = warn if warn is not None else (lambda m: print(m, file=sys.stderr, flush=True))
-    torch.set_num_threads(1)
-    # The reward model predicts one state per env step: BLAS threads only add wake-up
-    # latency to such small products (measured 4–5× slower under load).
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1)
     rd = RunDir(out)
     lc = task.learn
+    # One thread by default: the reward model predicts one state per env step, and BLAS
+    # threads only add wake-up latency to such small products (measured 4–5× slower
+    # under load); docs/algorithm.md has the numbers for the policy update.
+    training.use_threads(int(lc.threads))
     seed = int(lc.seed if seed is None else seed)
     state = None
     if resume:
@@ -194,6 +192,12 @@ def run(
         frontier = list(demos)
         agent = training.build_agent(task, venv, seed, str(rd.tensorboard))
         tape = training.RewardTape(lc.replay_size if off_policy else 1, venv.num_envs)
+        if off_policy and lc.demo_buffer == "prefill":
+            n = prefill(agent.replay_buffer, tape, training.episode_transitions(task, agent, venv, demos))
+            log(f"replay buffer prefilled with {n} demonstration transitions")
+    curve = learning_curve.Curve.resume(rd.root / "curve.csv", int(agent.num_timesteps))
+    curve.save()
+    curve_envs: dict[int, Any] = {}
     if resume:
         if converged and int(lc.cycles) > done_cycles:
             raise RunDirError(
@@ -228,7 +232,21 @@ def run(
         fit = model_r.fit(feat(data.X), data.y)
         holder.model = FeatureModel(model_r, feat, settings.offset)
         relabelled = training.relabel(agent, tape, holder, settings.shaping_gamma)
-        callbacks = [training.tape_callback(tape, settings.beta)] if off_policy else []
+        if off_policy and lc.demo_buffer == "symmetric":
+            side = training.episode_transitions(task, agent, venv, pool)
+            agent.replay_buffer.set_side(side, side.rewards(holder, settings.shaping_gamma))
+        callbacks: list[Any] = [training.tape_callback(tape, settings.beta)] if off_policy else []
+        if int(lc.curve_every) > 0:
+            callbacks.append(
+                learning_curve.curve_callback(
+                    task,
+                    curve,
+                    lambda: training.policy_fn(agent, venv, deterministic=True),
+                    lambda: wall_before + time.time() - t_start,
+                    curve_envs,
+                    log,
+                )
+            )
         steps = schedule[c - done_cycles - 1]
         agent.learn(
             steps,
@@ -303,6 +321,9 @@ def run(
     last = max((int(r["cycle"]) for r in metrics), default=0)
     result = RunResult(out=rd.root, cycles_done=last, metrics=metrics)
     log(f"evaluating: {len(lc.eval_seeds)} seeds × {lc.eval_episodes} episodes")
+    for env in curve_envs.values():
+        env.close()
+    wall_trained = wall_before + time.time() - t_start
     ev = evaluate.evaluate(
         task, training.policy_fn(agent, venv, deterministic=True), lc.eval_seeds, lc.eval_episodes
     )
@@ -320,8 +341,12 @@ def run(
         "converged": converged,
         "demos": len(demos),
         "wall_s": round(wall, 1),
+        "train_wall_s": round(wall_trained, 1),
         "seed": seed,
+        "backend": lc.backend if off_policy else "sb3",
+        "demo_buffer": lc.demo_buffer if off_policy else "off",
         "evaluation": ev,
+        "curve": curve.rows,
     }
     final = rd.root / "final"
     final.mkdir(exist_ok=True)

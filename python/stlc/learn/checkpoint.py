@@ -138,7 +138,9 @@ def _check_buffer(agent: Any, tape: Any, replay: Path, tape_path: Path) -> None:
     """The buffer must be the one this policy was trained with: SB3 stores one transition
     per env step, so after n steps per env it holds n (mod its size)."""
     buf = agent.replay_buffer
-    per_env = int(agent.num_timesteps) // max(1, int(buf.n_envs))
+    # Demonstrations stored before the first step (learn.demo_buffer = prefill) are
+    # transitions beyond the env steps.
+    per_env = int(agent.num_timesteps) // max(1, int(buf.n_envs)) + int(getattr(buf, "stlc_prefilled", 0))
     size = int(buf.buffer_size)
     want_full, want_pos = per_env >= size, per_env % size
     if bool(buf.full) != want_full or int(buf.pos) != want_pos:

@@ -16,18 +16,27 @@ from .frontier import score
 __all__ = ["evaluate"]
 
 
-def evaluate(task: Any, policy: Any, seeds: Sequence[int], episodes: int) -> dict[str, Any]:
+def evaluate(
+    task: Any, policy: Any, seeds: Sequence[int], episodes: int, envs: dict[int, Any] | None = None
+) -> dict[str, Any]:
     """Success and spec satisfaction of `policy` (obs -> action). For each seed s the env
     is built with seed s and the first reset is seeded with s; the later resets follow
-    from it (reproducible per seed)."""
+    from it (reproducible per seed). `envs`, when given, keeps one env per seed for the
+    next call (a learning curve evaluates many times; robosuite takes seconds to build
+    an env), and the caller closes them."""
     per_seed = []
     all_eps: list[Episode] = []
     for s in seeds:
-        env = make_env(task, seed=int(s))
+        env = envs.get(int(s)) if envs is not None else None
+        if env is None:
+            env = make_env(task, seed=int(s))
+            if envs is not None:
+                envs[int(s)] = env
         eps = [
             rollout(env, policy, seed=int(s) if j == 0 else None, record_obs=False) for j in range(episodes)
         ]
-        env.close()
+        if envs is None:
+            env.close()
         sc = score(task, eps)
         per_seed.append(
             {

@@ -73,8 +73,18 @@ def plot_cycles(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]]) -> 
 
 
 def write(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]], summary: Mapping[str, Any]) -> None:
+    from . import curve as learning_curve
+
     plots = plot_cycles(rd, task, metrics) if metrics else []
     ev = summary.get("evaluation", {})
+    points = list(summary.get("curve", []))
+    final = {
+        "timesteps": summary["timesteps"],
+        "wall_s": summary.get("train_wall_s", summary["wall_s"]),
+        "success_rate": summary["success_rate"],
+        "episodes": summary["episodes"],
+    }
+    has_curve = learning_curve.plot(rd.plots / "curve.png", task.name, points, final)
     lines = [
         f"# {task.name}: AL-STL run",
         "",
@@ -102,6 +112,25 @@ def write(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]], summary: 
             f"| {p['seed']} | {100 * p['success_rate']:.0f} % | {100 * p['spec_satisfaction']:.0f} % "
             f"| {p['mean_length']:.1f} |"
         )
+    if has_curve:
+        lines += [
+            "",
+            "## Learning curve",
+            "",
+            "The deterministic policy on the evaluation seeds during training "
+            f"({'every ' + str(task.learn.curve_every) + ' steps, ' if points else ''}the star is the final "
+            "evaluation); `curve.csv` has the points.",
+            "",
+            "![curve](plots/curve.png)",
+            "",
+        ]
+        if points:
+            lines += ["| steps | wall s | success | specs hold |", "|---|---|---|---|"]
+            for r in points:
+                ok, hold = 100 * float(r["success_rate"]), 100 * float(r["spec_satisfaction"])
+                lines.append(
+                    f"| {int(r['timesteps'])} | {float(r['wall_s']):.0f} | {ok:.0f} % | {hold:.0f} % |"
+                )
     lines += ["", "## Cycles", ""]
     for name in plots:
         lines += [f"![{name[:-4]}](plots/{name})", ""]

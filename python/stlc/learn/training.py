@@ -25,12 +25,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from stable_baselines3 import HerReplayBuffer
 
 from ..envs import make as make_task_env
 from ..wrappers import LearnedReward, SignalRecorder, Trajectory
+from .buffers import ShapedHerReplayBuffer, buffer_class
 
 __all__ = [
+    # Run directories written before buffers.py pickled their HER buffer under this name.
+    "ShapedHerReplayBuffer",
     "RewardHolder",
     "RewardTape",
     "build_agent",
@@ -149,27 +151,6 @@ def goal_reward(holder: RewardHolder, task: Any, shaping_gamma: float | None) ->
     return compute
 
 
-class ShapedHerReplayBuffer(HerReplayBuffer):  # type: ignore[misc]
-    """HER for the shaped reward: a virtual transition's reward needs the previous achieved
-    goal, which `compute_reward` sees only through the stored info. So the stored infos
-    are cut down to that (and the truncation flag SB3 reads), which keeps HER's per-sample
-    copy of them cheap."""
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        kwargs["copy_info_dict"] = True
-        super().__init__(*args, **kwargs)
-
-    def add(self, obs: Any, next_obs: Any, action: Any, reward: Any, done: Any, infos: Any) -> None:
-        light = [
-            {
-                "reward_input_prev": i.get("reward_input_prev"),
-                "TimeLimit.truncated": i.get("TimeLimit.truncated", False),
-            }
-            for i in infos
-        ]
-        super().add(obs, next_obs, action, reward, done, light)
-
-
 def make_train_env(task: Any, seed: int, holder: RewardHolder, settings: EnvSettings) -> Any:
     from stable_baselines3.common.monitor import Monitor
 
@@ -212,9 +193,30 @@ def build_vec_env(task: Any, seed: int, holder: RewardHolder) -> Any:
     )
 
 
+def use_threads(n: int) -> None:
+    """`learn.threads` for torch, BLAS and XLA. XLA reads its flags when JAX first
+    starts, so this runs before SBX is imported (the run does it first thing)."""
+    import os
+
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    torch.set_num_threads(n)
+    threadpool_limits(n)
+    if "jax" not in __import__("sys").modules:
+        flags = os.environ.get("XLA_FLAGS", "")
+        if "intra_op_parallelism_threads" not in flags:
+            one = " --xla_cpu_multi_thread_eigen=false" if n == 1 else ""
+            os.environ["XLA_FLAGS"] = f"{flags}{one} intra_op_parallelism_threads={n}".strip()
+
+
 def agent_class(task: Any) -> Any:
-    """The SB3 / sb3-contrib class of the task's `learn.algo`."""
+    """The SB3 / sb3-contrib / SBX class of the task's `learn.algo` and `learn.backend`."""
     algo = task.learn.algo
+    if is_off_policy(algo) and getattr(task.learn, "backend", "sb3") == "sbx":
+        import sbx
+
+        return {"tqc": sbx.TQC, "sac": sbx.SAC}[algo]
     if algo == "tqc":
         from sb3_contrib import TQC
 
@@ -249,11 +251,14 @@ def build_agent(task: Any, venv: Any, seed: int, tensorboard: str | None) -> Any
             "tau": lc.tau,
             "policy_kwargs": {"net_arch": net},
         }
+        if lc.her and not task.env.goal_env:
+            raise ValueError(f"learn.her = true needs a goal environment; `{task.env.id}` is not one")
+        shaped = reward_settings(task).shaping_gamma is not None
+        symmetric = getattr(lc, "demo_buffer", "off") == "symmetric"
+        cls = buffer_class(bool(lc.her), shaped, bool(task.env.goal_env), symmetric)
+        if cls is not None:
+            kwargs["replay_buffer_class"] = cls
         if lc.her:
-            if not task.env.goal_env:
-                raise ValueError(f"learn.her = true needs a goal environment; `{task.env.id}` is not one")
-            shaped = reward_settings(task).shaping_gamma is not None
-            kwargs["replay_buffer_class"] = ShapedHerReplayBuffer if shaped else HerReplayBuffer
             kwargs["replay_buffer_kwargs"] = {"n_sampled_goal": 4, "goal_selection_strategy": "future"}
         return agent_class(task)(policy, venv, **kwargs)
     if lc.her:
@@ -267,6 +272,37 @@ def build_agent(task: Any, venv: Any, seed: int, tensorboard: str | None) -> Any
     if algo == "ppo":
         kwargs["batch_size"] = min(lc.batch, lc.n_steps * venv.num_envs)
     return agent_class(task)(policy, venv, **kwargs)
+
+
+def time_limit(venv: Any) -> int | None:
+    """The episode time limit of the first training env (its TimeLimit wrapper)."""
+    from gymnasium.wrappers import TimeLimit
+
+    env: Any = venv.venv.envs[0] if hasattr(venv, "venv") else venv.envs[0]
+    while env is not None:
+        if isinstance(env, TimeLimit):
+            return int(env._max_episode_steps)
+        env = getattr(env, "env", None)
+    return None
+
+
+def episode_transitions(task: Any, agent: Any, venv: Any, episodes: Any) -> Any:
+    """The transitions of `episodes` as the replay buffer stores them (buffers.py), with
+    the end bonus the training env would have paid each of them."""
+    from gymnasium import spaces
+
+    from .buffers import transitions
+    from .frontier import score
+
+    settings = reward_settings(task)
+    sc = score(task, episodes)
+    bonus = [settings.beta * max(0.0, float(p) - settings.pga_floor) for p in sc.pga]
+    box = isinstance(agent.action_space, spaces.Box)
+
+    def scale(a: np.ndarray) -> np.ndarray:
+        return np.clip(agent.policy.scale_action(a), -1.0, 1.0) if box else a
+
+    return transitions(task, episodes, scale_action=scale, bonus=bonus, max_steps=time_limit(venv))
 
 
 class RewardTape:
