@@ -11,6 +11,7 @@ pub mod codes;
 pub mod config;
 pub mod diagnostic;
 pub mod envs;
+pub mod explain;
 pub mod format;
 pub mod formula;
 pub mod hir;

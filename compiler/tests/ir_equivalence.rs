@@ -75,12 +75,43 @@ fn term(t: &Term, s: &Sig, k: usize, n: usize) -> Vec<f64> {
             .sum()],
         Term::FirstTime(f) => vec![(0..n)
             .find(|&j| rho(f, s, j, n) >= 0.0)
-            .map_or(f64::INFINITY, |j| j as f64)],
+            .map_or(f64::INFINITY, |j| {
+                TICKS.with(|c| c.borrow().as_ref().map_or(j as f64, |x| x[j]))
+            })],
     }
+}
+
+thread_local! {
+    /// Timestamps (in ticks from the first sample) for the timed tests: the naive
+    /// evaluator then reads windows and `first_time` by time. `None`: sample k is tick k.
+    static TICKS: std::cell::RefCell<Option<Vec<f64>>> = const { std::cell::RefCell::new(None) };
+}
+
+/// The samples a window covers on a trace with timestamps: those whose hold interval
+/// (until the next sample; the last one only at its own time) meets `[τ + lo, τ + hi]`
+/// (future) or `[τ − hi, τ − lo]` (past). A transcription of docs/python.md, checked
+/// sample by sample with no search.
+fn timed_window(x: &[f64], t: usize, w: &Window, past: bool) -> Vec<usize> {
+    let n = x.len();
+    let hi = w.hi.map_or(f64::INFINITY, |h| h as f64);
+    let lo = w.lo as f64;
+    (0..n)
+        .filter(|&j| {
+            let holds_until = |edge: f64| if j + 1 < n { x[j + 1] > edge } else { x[j] >= edge };
+            if past {
+                x[j] <= x[t] - lo && (j + 1 == n || x[j + 1] > x[t] - hi)
+            } else {
+                x[j] <= x[t] + hi && holds_until(x[t] + lo)
+            }
+        })
+        .collect()
 }
 
 /// The samples of t + [lo, hi] (future) or t − [lo, hi] (past) inside the trace.
 fn window(t: usize, w: &Window, n: usize, past: bool) -> Vec<usize> {
+    if let Some(x) = TICKS.with(|c| c.borrow().clone()) {
+        return timed_window(&x, t, w, past);
+    }
     let (t, n) = (t as i64, n as i64);
     let hi = w.hi.map_or(n + 1, |h| h as i64);
     let (a, b) = if past {
@@ -503,4 +534,131 @@ fn long_stream_monitor_forgets_and_stays_exact() {
     assert!(m.offset() > 0, "the monitor kept the whole stream");
     assert_eq!(got.len(), n);
     assert_eq!(got, offline);
+}
+
+// ---------------------------------------------------------------- explanations, timestamps
+
+fn trace_of<'a>(p: &stlc_runtime::Program, s: &'a Sig, n: usize) -> Trace<'a> {
+    if p.inputs.is_empty() {
+        Trace::empty_columns(n)
+    } else {
+        Trace::from_lookup(p, |name| column(s, name)).unwrap()
+    }
+}
+
+/// The explanation's invariant, checked against evaluators that know nothing of it: the
+/// critical node's value at the critical sample, computed on its own by the optimised
+/// evaluator (`evaluate` of a program whose only root is that node), is the spec's
+/// robustness from the naive evaluator, exactly (negated once per negation crossed).
+fn check_explanation(
+    src: &str,
+    p: &stlc_runtime::Program,
+    trace: &Trace<'_>,
+    clock: &stlc_runtime::Clock<'_>,
+    naive0: f64,
+) -> Result<(), TestCaseError> {
+    use stlc_runtime::explain::{comparison, margin, Cause};
+    let (ex, nodes) = stlc_runtime::explain(p, trace, clock).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    prop_assert_eq!(ex.len(), 1);
+    let e = &ex[0];
+    prop_assert!(same(e.robustness, naive0), "{src}: explained {} naive {naive0}\n{p}", e.robustness);
+    prop_assert_eq!(e.path[0].node, p.roots[0].node);
+    prop_assert_eq!(e.path[0].sample, 0);
+    let crit = e.critical();
+    let alone = stlc_runtime::Program {
+        roots: vec![stlc_runtime::Root { name: "critical".into(), node: crit.node }],
+        ..p.clone()
+    };
+    let v = match clock {
+        stlc_runtime::Clock::Samples(_) => evaluate(&alone, trace).remove(0)[crit.sample],
+        stlc_runtime::Clock::Times(_) => stlc_runtime::evaluate_clocked(&alone, trace, clock).unwrap().remove(0)[crit.sample],
+    };
+    prop_assert!(same(v, crit.value), "{src}: critical node {} at {}: {v} vs {}\n{p}", crit.node, crit.sample, crit.value);
+    let signed = if e.negated { -v } else { v };
+    match e.cause {
+        Cause::Predicate => prop_assert!(same(signed, naive0), "{src}: critical {signed}, robustness {naive0}\npath {:?}\n{p}", e.path),
+        Cause::EmptyWindow => prop_assert!(naive0.is_infinite() && same(signed, naive0), "{src}: empty window but ρ = {naive0}"),
+    }
+    if let (Cause::Predicate, Some(c)) = (e.cause, comparison(p, &nodes, crit.node, crit.sample)) {
+        if c.rhs.is_some() && matches!(p.nodes[crit.node as usize], stlc_runtime::Op::Sub(..)) {
+            prop_assert!(same(margin(&c), v), "{src}: sides {c:?} vs {v}");
+        }
+    }
+    // Along the path each value is the one above it (negated under a `not`).
+    for w in e.path.windows(2) {
+        let flip = matches!(p.nodes[w[0].node as usize], stlc_runtime::Op::Neg(_));
+        prop_assert!(same(if flip { -w[1].value } else { w[1].value }, w[0].value), "{src}: path {:?}", e.path);
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2000, .. ProptestConfig::default() })]
+
+    #[test]
+    fn explanations_name_a_predicate_whose_value_is_the_robustness(src in formula(), s in sig()) {
+        let f = compile_formula(&src, &signals(), None).unwrap();
+        let n = s.x.len();
+        let naive0 = rho(&f.formula, &s, 0, n);
+        for optimize in [true, false] {
+            let p = lower_formula(&f, optimize);
+            let trace = trace_of(&p, &s, n);
+            check_explanation(&src, &p, &trace, &stlc_runtime::Clock::Samples(n), naive0)?;
+        }
+    }
+
+    /// Timestamps `t₀ + k·dt` give exactly the sample semantics.
+    #[test]
+    fn regular_timestamps_are_the_sample_semantics(
+        src in formula(),
+        s in sig(),
+        dt in prop_oneof![Just(0.1), Just(0.02), Just(1.0), Just(1.0 / 3.0)],
+        t0 in prop_oneof![Just(0.0), Just(-2.5), Just(1e4)],
+    ) {
+        let f = compile_formula(&src, &signals(), None).unwrap();
+        let n = s.x.len();
+        let p = lower_formula(&f, true);
+        let trace = trace_of(&p, &s, n);
+        let times: Vec<f64> = (0..n).map(|k| t0 + k as f64 * dt).collect();
+        let tl = stlc_runtime::Timeline::new(&times, dt, n).unwrap();
+        let timed = stlc_runtime::evaluate_clocked(&p, &trace, &stlc_runtime::Clock::Times(&tl)).unwrap().remove(0);
+        let plain = evaluate(&p, &trace).remove(0);
+        for t in 0..n {
+            prop_assert!(same(timed[t], plain[t]), "{src}\nt={t}: timed {} samples {}\n{p}", timed[t], plain[t]);
+        }
+    }
+
+    /// Irregular timestamps: the clocked evaluator, the naive evaluator reading windows
+    /// by time, and the explanation agree. (Formulas that count samples, `next`/`prev`
+    /// and untils from a bound above 0, are refused with timestamps and skipped here.)
+    #[test]
+    fn irregular_timestamps_match_the_naive_time_semantics(
+        src in formula(),
+        s in sig(),
+        gaps in proptest::collection::vec(prop_oneof![Just(0.25), Just(0.5), Just(1.0), Just(1.75), Just(3.0)], 12),
+    ) {
+        let f = compile_formula(&src, &signals(), None).unwrap();
+        if stlc_compiler::explain::timestamps_unsupported(&f.formula).is_some() {
+            return Ok(());
+        }
+        let n = s.x.len();
+        let mut ticks = vec![0.0];
+        for g in &gaps[..n - 1] {
+            ticks.push(ticks.last().unwrap() + g);
+        }
+        TICKS.with(|c| *c.borrow_mut() = Some(ticks.clone()));
+        let naive: Vec<f64> = (0..n).map(|t| rho(&f.formula, &s, t, n)).collect();
+        TICKS.with(|c| *c.borrow_mut() = None);
+        let tl = stlc_runtime::Timeline::new(&ticks, 1.0, n).unwrap();
+        let clock = stlc_runtime::Clock::Times(&tl);
+        for optimize in [true, false] {
+            let p = if optimize { stlc_compiler::ir::lower_formula_for_timestamps(&f) } else { lower_formula(&f, false) };
+            let trace = trace_of(&p, &s, n);
+            let got = stlc_runtime::evaluate_clocked(&p, &trace, &clock).unwrap().remove(0);
+            for t in 0..n {
+                prop_assert!(same(got[t], naive[t]), "{src}\nticks {ticks:?}\noptimize={optimize} t={t}: got {} naive {}\n{p}", got[t], naive[t]);
+            }
+            check_explanation(&src, &p, &trace, &clock, naive[0])?;
+        }
+    }
 }

@@ -4,6 +4,9 @@
 //!   node whatever the window widths.
 //! - [`incremental`]: prefix robustness p_t = ρ(φ, τ[0..=t], 0) for every t, and the
 //!   online monitor, both by recomputing only what a new sample can change.
+//! - [`clocked`]: every node's signal under a [`clock::Clock`], for traces with
+//!   timestamps (irregular sampling) and for [`explain`]: the sub-formula and sample
+//!   that decide each spec's robustness.
 //! - [`normalize`](mod@normalize): robustness into [−Δ, Δ].
 //!
 //! The input is a [`program::Program`], which the compiler produces. AL-STL's own
@@ -15,7 +18,10 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod arith;
+pub mod clock;
+pub mod clocked;
 pub mod eval;
+pub mod explain;
 pub mod incremental;
 pub mod kernels;
 pub mod normalize;
@@ -23,7 +29,10 @@ pub mod program;
 pub mod trace;
 pub mod vector;
 
+pub use clock::{Clock, Timeline, TimesError};
+pub use clocked::{evaluate_clocked, node_signals};
 pub use eval::{evaluate, try_evaluate, try_evaluate_with, Evaluator};
+pub use explain::{explain, Cause, Explanation, Step};
 pub use incremental::{prefix_robustness, Incremental, Monitor};
 pub use normalize::{normalize, Normalization};
 pub use program::{Input, InputKind, NodeId, Op, Program, Root, Window};

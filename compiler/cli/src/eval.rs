@@ -3,11 +3,12 @@
 use std::path::Path;
 
 use serde_json::json;
+use stlc_compiler::explain::{self, TimeBase};
 use stlc_compiler::{check_path, compile_formula, ir, render, show, types::Ty, SourceFile};
 
-use crate::console::{err, errln, outln};
+use crate::console::{err, errln, out, outln};
 use stlc_cli::tracefile;
-use stlc_runtime::{evaluate, normalize, Trace};
+use stlc_runtime::{evaluate, normalize, Clock, Trace};
 
 const EXIT_ERRORS: u8 = 1;
 const EXIT_USAGE: u8 = 2;
@@ -64,6 +65,8 @@ pub struct Request<'a> {
     pub all: bool,
     /// Seconds per sample, for durations in an ad-hoc formula.
     pub dt: Option<f64>,
+    /// The critical predicate and sample of each spec.
+    pub explain: bool,
     pub as_json: bool,
 }
 
@@ -81,6 +84,7 @@ fn evaluate_trace(r: &Request<'_>) -> Result<(), Failure> {
         trace: trace_path,
         all,
         dt,
+        explain,
         as_json,
     } = r;
     if let Some(dt) = dt {
@@ -162,6 +166,29 @@ fn evaluate_trace(r: &Request<'_>) -> Result<(), Failure> {
         }
     };
     let signals = evaluate(&program, &trace);
+    // Sample k is at k·dt: --dt, else the environment's sample period.
+    let period = dt.or_else(|| specs.as_ref().and_then(|t| t.env.schema.sample_period));
+    let explanations = if explain {
+        let clock = Clock::Samples(trace.len());
+        let (found, nodes) = stlc_runtime::explain(&program, &trace, &clock).map_err(|e| {
+            Failure::new(EXIT_ERRORS, format!("{}: {e}", trace_path.display()))
+        })?;
+        let base = TimeBase::Period(period);
+        Some(
+            found
+                .iter()
+                .map(|e| {
+                    (
+                        explain::json(&program, &nodes, e, base),
+                        explain::text(&program, &nodes, e, base),
+                    )
+                })
+                .collect::<Vec<_>>(),
+        )
+    } else {
+        None
+    };
+    let explanation = |k: usize| explanations.as_ref().map(|x| &x[k]);
     match specs {
         None => {
             let s = &signals[0];
@@ -171,13 +198,21 @@ fn evaluate_trace(r: &Request<'_>) -> Result<(), Failure> {
                 if all {
                     doc["signal"] = s.iter().map(|v| num(*v)).collect();
                 }
-                outln!("{doc}");
-            } else if all {
-                for (t, v) in s.iter().enumerate() {
-                    outln!("{t}\t{}", show::num(*v));
+                if let Some((j, _)) = explanation(0) {
+                    doc["explanation"] = j.clone();
                 }
+                outln!("{doc}");
             } else {
-                outln!("{}", show::num(s[0]));
+                if all {
+                    for (t, v) in s.iter().enumerate() {
+                        outln!("{t}\t{}", show::num(*v));
+                    }
+                } else {
+                    outln!("{}", show::num(s[0]));
+                }
+                if let Some((_, text)) = explanation(0) {
+                    out!("{text}");
+                }
             }
         }
         Some(task) => {
@@ -198,10 +233,14 @@ fn evaluate_trace(r: &Request<'_>) -> Result<(), Failure> {
             if as_json {
                 let specs: Vec<_> = rows
                     .iter()
-                    .map(|(name, raw, norm, s)| {
+                    .enumerate()
+                    .map(|(k, (name, raw, norm, s))| {
                         let mut o = json!({ "spec": name, "robustness": num(*raw), "normalized": num(*norm) });
                         if all {
                             o["signal"] = s.iter().map(|v| num(*v)).collect();
+                        }
+                        if let Some((j, _)) = explanation(k) {
+                            o["explanation"] = j.clone();
                         }
                         o
                     })
@@ -224,6 +263,12 @@ fn evaluate_trace(r: &Request<'_>) -> Result<(), Failure> {
                         for (t, v) in s.iter().enumerate() {
                             outln!("  {t}\t{}", show::num(*v));
                         }
+                    }
+                }
+                if let Some(x) = &explanations {
+                    outln!();
+                    for (_, text) in x {
+                        out!("{text}");
                     }
                 }
             }

@@ -86,6 +86,10 @@ enum Command {
         /// Seconds per sample, for durations in an ad-hoc formula.
         #[arg(long)]
         dt: Option<f64>,
+        /// For each spec, the sub-formula and the sample that decide its robustness (the
+        /// critical predicate, its value there and its threshold).
+        #[arg(long)]
+        explain: bool,
         #[arg(long, value_enum, default_value_t = Format::Human)]
         format: Format,
     },
@@ -207,6 +211,7 @@ fn run(cli: Cli) -> u8 {
             trace,
             all,
             dt,
+            explain,
             format,
         } => eval::run(&eval::Request {
             task: task.as_deref(),
@@ -214,6 +219,7 @@ fn run(cli: Cli) -> u8 {
             trace: &trace,
             all,
             dt,
+            explain,
             as_json: format == Format::Json,
         }),
         Command::Show { file, format, set } => {

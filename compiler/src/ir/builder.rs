@@ -100,6 +100,8 @@ pub struct Builder {
     input_ids: HashMap<String, u32>,
     roots: Vec<Root>,
     optimize: bool,
+    /// Keep nested windows apart (see [`Builder::for_timestamps`]).
+    keep_nested_windows: bool,
 }
 
 impl Builder {
@@ -111,7 +113,17 @@ impl Builder {
             input_ids: HashMap::new(),
             roots: Vec::new(),
             optimize,
+            keep_nested_windows: false,
         }
+    }
+
+    /// A builder for traces with timestamps: every rewrite but the fusion of nested
+    /// windows, which relies on the inner window being evaluated at every sample
+    /// (`O[0,1] O[3,7] φ = O[3,8] φ` needs the inner value at each time in [t − 1, t];
+    /// with timestamps it is only known at the sample times).
+    pub fn for_timestamps(mut self) -> Builder {
+        self.keep_nested_windows = true;
+        self
     }
 
     pub fn finish(self) -> Program {
@@ -352,7 +364,7 @@ impl Builder {
                 return a;
             }
             if let Some((inner, w2, x)) = WindowOp::of(self.op(a)) {
-                if inner == kind {
+                if inner == kind && !self.keep_nested_windows {
                     let fused = Window {
                         lo: w.lo + w2.lo,
                         hi: match (w.hi, w2.hi) {

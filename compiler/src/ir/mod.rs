@@ -23,6 +23,16 @@ struct Lowerer<'a> {
 
 /// Lowers every spec of a checked task into one program (one root per spec).
 pub fn lower_task(task: &Task, optimize: bool) -> Program {
+    lower_task_with(task, Builder::new(optimize))
+}
+
+/// [`lower_task`] for evaluation on a trace with timestamps
+/// ([`Builder::for_timestamps`]).
+pub fn lower_task_for_timestamps(task: &Task) -> Program {
+    lower_task_with(task, Builder::new(true).for_timestamps())
+}
+
+fn lower_task_with(task: &Task, b: Builder) -> Program {
     let signals = task
         .signals
         .iter()
@@ -35,10 +45,7 @@ pub fn lower_task(task: &Task, optimize: bool) -> Program {
             },
         })
         .collect();
-    let mut l = Lowerer {
-        b: Builder::new(optimize),
-        signals,
-    };
+    let mut l = Lowerer { b, signals };
     for spec in &task.specs {
         let root = l.formula(&spec.formula);
         l.b.root(&spec.name, root);
@@ -48,15 +55,22 @@ pub fn lower_task(task: &Task, optimize: bool) -> Program {
 
 /// Lowers an ad-hoc formula into a program with one root named `formula`.
 pub fn lower_formula(f: &AdHocFormula, optimize: bool) -> Program {
+    lower_formula_with(f, Builder::new(optimize))
+}
+
+/// [`lower_formula`] for evaluation on a trace with timestamps
+/// ([`Builder::for_timestamps`]).
+pub fn lower_formula_for_timestamps(f: &AdHocFormula) -> Program {
+    lower_formula_with(f, Builder::new(true).for_timestamps())
+}
+
+fn lower_formula_with(f: &AdHocFormula, b: Builder) -> Program {
     let signals = f
         .signals
         .iter()
         .map(|(name, ty)| SignalInfo { name, ty: *ty })
         .collect();
-    let mut l = Lowerer {
-        b: Builder::new(optimize),
-        signals,
-    };
+    let mut l = Lowerer { b, signals };
     let root = l.formula(&f.formula);
     l.b.root("formula", root);
     l.b.finish()
