@@ -20,9 +20,10 @@ use stlc_compiler::{
     bindings, check_source_with, compile_formula, hir, ir, render, show, types::Ty, Diagnostic,
     Overrides, SourceFile,
 };
+use stlc_compiler::explain::{self as explain_text, timestamps_unsupported, TimeBase};
 use stlc_runtime::{
-    incremental::MonitorError, normalize, prefix_robustness, try_evaluate, try_evaluate_with,
-    InputKind, Monitor, Program, Trace,
+    evaluate_clocked, incremental::MonitorError, normalize, prefix_robustness, try_evaluate,
+    try_evaluate_with, Clock, InputKind, Monitor, Program, Timeline, Trace,
 };
 
 pyo3::create_exception!(stlc, CompileError, PyValueError, "A task or formula does not compile; `diagnostics` holds the structured diagnostics and `rendered` the text with line:col.");
@@ -153,6 +154,101 @@ fn run(py: Python<'_>, program: &Program, cols: &Columns<'_>) -> PyResult<Vec<Ve
         .map_err(value_err)
 }
 
+/// The timestamps of a trace of `len` samples, checked (`ValueError` naming `times`).
+fn timeline(times: Option<&PyReadonlyArray1<'_, f64>>, period: f64, len: usize) -> PyResult<Option<Timeline>> {
+    let Some(t) = times else { return Ok(None) };
+    let view = t.as_array();
+    let data: Cow<'_, [f64]> = match view.as_slice() {
+        Some(s) => Cow::Borrowed(s),
+        None => Cow::Owned(view.to_vec()),
+    };
+    Timeline::new(&data, period, len).map(Some).map_err(value_err)
+}
+
+/// Every root's signal: on the sample clock with the optimised program, or, with
+/// timestamps, on their clock with the program lowered for them.
+fn signals_of(
+    py: Python<'_>,
+    programs: &Programs,
+    cols: &Columns<'_>,
+    times: Option<&Timeline>,
+) -> PyResult<Vec<Vec<f64>>> {
+    match times {
+        None => run(py, &programs.samples, cols),
+        Some(tl) => {
+            let program = &programs.timed;
+            let trace = make_trace(program, cols, false)?;
+            py.detach(|| evaluate_clocked(program, &trace, &Clock::Times(tl)))
+                .map_err(value_err)
+        }
+    }
+}
+
+/// Each spec's explanation as JSON (`stlc eval --explain --format json`).
+fn explanations(
+    py: Python<'_>,
+    programs: &Programs,
+    cols: &Columns<'_>,
+    times: Option<&Timeline>,
+    period: Option<f64>,
+) -> PyResult<String> {
+    let (program, clock, base) = match times {
+        None => (
+            &programs.samples,
+            Clock::Samples(cols.len.unwrap_or(0)),
+            TimeBase::Period(period),
+        ),
+        Some(tl) => (&programs.timed, Clock::Times(tl), TimeBase::Times(tl.times())),
+    };
+    let trace = make_trace(program, cols, false)?;
+    let (found, nodes) = py
+        .detach(|| stlc_runtime::explain(program, &trace, &clock))
+        .map_err(value_err)?;
+    let docs: Vec<serde_json::Value> = found
+        .iter()
+        .map(|e| explain_text::json(program, &nodes, e, base))
+        .collect();
+    Ok(serde_json::Value::Array(docs).to_string())
+}
+
+/// A spec program twice: optimised for the sample clock, and without the rewrites that
+/// need one (for traces with timestamps).
+struct Programs {
+    samples: Program,
+    timed: Program,
+}
+
+/// Checks the columns of the signals a program reads against their declared types
+/// (`declared`), and names a missing one with the shape it needs.
+fn declared_columns<'a, 'd>(
+    declared: impl Iterator<Item = (&'d str, Ty)> + Clone,
+    program: &Program,
+    names: &[String],
+    arrays: &'a [PyReadonlyArrayDyn<'_, f64>],
+    is_bool: &[bool],
+) -> PyResult<Columns<'a>> {
+    shapes::check_declared("signal", declared.clone(), names, arrays, is_bool)?;
+    // A missing vector is named as the signal, not as its first component.
+    for input in &program.inputs {
+        if !names.iter().any(|n| *n == input.signal || *n == input.name) {
+            let ty = declared
+                .clone()
+                .find(|(n, _)| *n == input.signal)
+                .map(|(_, t)| t);
+            let shape = match ty {
+                Some(Ty::Vec(k)) => format!("(N, {k})"),
+                _ => "(N,)".to_string(),
+            };
+            let declared = ty.map_or(String::new(), |t| format!(", declared `{t}`"));
+            return Err(PyValueError::new_err(format!(
+                "signal `{}` is missing from the trace: the specs read it{declared}; give it as a {shape} array",
+                input.signal
+            )));
+        }
+    }
+    columns(names, arrays, is_bool)
+}
+
 /// `_robustness_signal(formula, names, arrays, is_bool, dt)`: the whole robustness
 /// signal of an ad-hoc formula. Arrays are float64, (N,) or (N, k).
 #[pyfunction]
@@ -205,6 +301,8 @@ fn _panic_for_tests(message: &str) -> PyResult<()> {
 struct PyTask {
     task: hir::Task,
     program: Program,
+    /// `program` lowered for traces with timestamps.
+    timed: Program,
 }
 
 /// The name the override text is shown under in a `CompileError`.
@@ -234,7 +332,12 @@ fn task_from_source(
     match out.task {
         Some(task) => {
             let program = ir::lower_task(&task, true);
-            Ok(PyTask { task, program })
+            let timed = ir::lower_task_for_timestamps(&task);
+            Ok(PyTask {
+                task,
+                program,
+                timed,
+            })
         }
         None => Err(compile_error(
             py,
@@ -306,23 +409,36 @@ impl PyTask {
         arrays: &'a [PyReadonlyArrayDyn<'_, f64>],
         is_bool: &[bool],
     ) -> PyResult<Columns<'a>> {
-        shapes::check_declared("signal", self.declared_signals(), names, arrays, is_bool)?;
-        // A missing vector is named as the signal, not as its first component.
-        for input in &self.program.inputs {
-            if !names.iter().any(|n| *n == input.signal || *n == input.name) {
-                let ty = self.task.signal(&input.signal).map(|s| s.ty);
-                let shape = match ty {
-                    Some(Ty::Vec(k)) => format!("(N, {k})"),
-                    _ => "(N,)".to_string(),
-                };
-                let declared = ty.map_or(String::new(), |t| format!(", declared `{t}`"));
+        declared_columns(self.declared_signals(), &self.program, names, arrays, is_bool)
+    }
+
+    /// Seconds per sample: the environment's, or 1 when it has none (FrozenLake).
+    fn period(&self) -> f64 {
+        self.task.env.schema.sample_period.unwrap_or(1.0)
+    }
+
+    /// The two programs (cloned: both are small next to a trace).
+    fn programs(&self) -> Programs {
+        Programs {
+            samples: self.program.clone(),
+            timed: self.timed.clone(),
+        }
+    }
+
+    /// Refuses timestamps for a spec whose operators count samples.
+    fn check_timed(&self, times: Option<&PyReadonlyArray1<'_, f64>>) -> PyResult<()> {
+        if times.is_none() {
+            return Ok(());
+        }
+        for spec in &self.task.specs {
+            if let Some(why) = timestamps_unsupported(&spec.formula) {
                 return Err(PyValueError::new_err(format!(
-                    "signal `{}` is missing from the trace: the specs read it{declared}; give it as a {shape} array",
-                    input.signal
+                    "times: spec `{}` cannot be evaluated on a trace with timestamps: {why}",
+                    spec.name
                 )));
             }
         }
-        columns(names, arrays, is_bool)
+        Ok(())
     }
 }
 
@@ -352,16 +468,23 @@ impl PyTask {
         guard(|| Ok(bindings::fields_read(&self.task)))
     }
 
-    /// ρ(φ, τ, 0) of every spec.
+    /// ρ(φ, τ, 0) of every spec; `times`: the samples' timestamps (seconds).
+    #[pyo3(signature = (names, arrays, is_bool, times=None))]
     fn robustness<'py>(
         &self,
         py: Python<'py>,
         names: Vec<String>,
         arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
         is_bool: Vec<bool>,
+        times: Option<PyReadonlyArray1<'py, f64>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         guard(|| {
             let cols = self.task_columns(&names, &arrays, &is_bool)?;
+            self.check_timed(times.as_ref())?;
+            if let Some(tl) = timeline(times.as_ref(), self.period(), cols.len.unwrap_or(0))? {
+                let rows = signals_of(py, &self.programs(), &cols, Some(&tl))?;
+                return Ok(PyArray1::from_vec(py, rows.iter().map(|r| r[0]).collect()));
+            }
             let program = &self.program;
             let trace = make_trace(program, &cols, true)?;
             // Only ρ at t = 0: the signals' buffers stay in the evaluator's pool.
@@ -373,6 +496,7 @@ impl PyTask {
     }
 
     /// The whole robustness signal of one spec.
+    #[pyo3(signature = (names, arrays, is_bool, spec, times=None))]
     fn robustness_signal<'py>(
         &self,
         py: Python<'py>,
@@ -380,6 +504,7 @@ impl PyTask {
         arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
         is_bool: Vec<bool>,
         spec: &str,
+        times: Option<PyReadonlyArray1<'py, f64>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         guard(|| {
             let Some(k) = self.task.specs.iter().position(|s| s.name == spec) else {
@@ -391,8 +516,32 @@ impl PyTask {
                 )));
             };
             let cols = self.task_columns(&names, &arrays, &is_bool)?;
-            let mut signals = run(py, &self.program, &cols)?;
+            self.check_timed(times.as_ref())?;
+            let tl = timeline(times.as_ref(), self.period(), cols.len.unwrap_or(0))?;
+            let mut signals = match &tl {
+                None => run(py, &self.program, &cols)?,
+                Some(tl) => signals_of(py, &self.programs(), &cols, Some(tl))?,
+            };
             Ok(PyArray1::from_vec(py, signals.swap_remove(k)))
+        })
+    }
+
+    /// Each spec's explanation (critical predicate and sample) as a JSON list.
+    #[pyo3(signature = (names, arrays, is_bool, times=None))]
+    fn explain<'py>(
+        &self,
+        py: Python<'py>,
+        names: Vec<String>,
+        arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        is_bool: Vec<bool>,
+        times: Option<PyReadonlyArray1<'py, f64>>,
+    ) -> PyResult<String> {
+        guard(|| {
+            let cols = self.task_columns(&names, &arrays, &is_bool)?;
+            self.check_timed(times.as_ref())?;
+            let tl = timeline(times.as_ref(), self.period(), cols.len.unwrap_or(0))?;
+            let period = self.task.env.schema.sample_period;
+            explanations(py, &self.programs(), &cols, tl.as_ref(), period)
         })
     }
 
@@ -523,6 +672,179 @@ impl PyTask {
         guard(|| {
             Ok(PyMonitor {
                 inner: Monitor::new(self.program.clone()),
+                broken: false,
+            })
+        })
+    }
+}
+
+/// An ad-hoc formula compiled once against declared signals: evaluate it on many
+/// traces, explain it, monitor it.
+#[pyclass(module = "stlc", frozen, name = "_Formula")]
+struct PyFormula {
+    formula: hir::Formula,
+    signals: Vec<(String, Ty)>,
+    programs: Programs,
+    dt: f64,
+}
+
+impl PyFormula {
+    fn columns<'a>(
+        &self,
+        names: &[String],
+        arrays: &'a [PyReadonlyArrayDyn<'_, f64>],
+        is_bool: &[bool],
+    ) -> PyResult<Columns<'a>> {
+        let declared = self.signals.iter().map(|(n, t)| (n.as_str(), *t));
+        declared_columns(declared, &self.programs.samples, names, arrays, is_bool)
+    }
+
+    fn timeline(&self, times: Option<&PyReadonlyArray1<'_, f64>>, len: usize) -> PyResult<Option<Timeline>> {
+        if times.is_some() {
+            if let Some(why) = timestamps_unsupported(&self.formula) {
+                return Err(PyValueError::new_err(format!(
+                    "times: this formula cannot be evaluated on a trace with timestamps: {why}"
+                )));
+            }
+        }
+        timeline(times, self.dt, len)
+    }
+}
+
+#[pymethods]
+impl PyFormula {
+    /// `_Formula(formula, names, types, dt)`: `types` are type names (`scalar`, `bool`,
+    /// `vec3`); `dt` is the sample period in seconds (durations, timestamps).
+    #[new]
+    fn new(py: Python<'_>, formula: &str, names: Vec<String>, types: Vec<String>, dt: f64) -> PyResult<PyFormula> {
+        guard(|| {
+            if !(dt.is_finite() && dt > 0.0) {
+                return Err(PyValueError::new_err(format!(
+                    "dt must be a positive number of seconds, got {dt}"
+                )));
+            }
+            if names.len() != types.len() {
+                return Err(PyValueError::new_err("names and types must have the same length"));
+            }
+            let mut signals = Vec::with_capacity(names.len());
+            for (n, t) in names.iter().zip(&types) {
+                // An operator's name would parse as the operator, never as this signal.
+                let op = match n.as_str() {
+                    "F" => Some("eventually"),
+                    "G" => Some("always"),
+                    "U" => Some("until"),
+                    "always" | "eventually" | "historically" | "once" | "until" | "since"
+                    | "next" | "prev" | "true" | "false" | "inf" => Some(n.as_str()),
+                    _ => None,
+                };
+                if let Some(op) = op {
+                    return Err(PyValueError::new_err(format!(
+                        "signals: `{n}` is the operator `{op}`, so it cannot name a signal; rename the signal"
+                    )));
+                }
+                let ty = Ty::parse(t).filter(|t| matches!(t, Ty::Scalar | Ty::Bool | Ty::Vec(_)));
+                let Some(ty) = ty else {
+                    return Err(PyValueError::new_err(format!(
+                        "signals: `{n}` has type `{t}`; a signal is `scalar`, `bool` or `vecN` (N from 1 to {})",
+                        stlc_compiler::types::MAX_VECTOR_WIDTH
+                    )));
+                };
+                signals.push((n.clone(), ty));
+            }
+            let adhoc = compile_formula(formula, &signals, Some(dt))
+                .map_err(|diags| compile_error(py, &SourceFile::new("<formula>", formula), &diags))?;
+            Ok(PyFormula {
+                programs: Programs {
+                    samples: ir::lower_formula(&adhoc, true),
+                    timed: ir::lower_formula_for_timestamps(&adhoc),
+                },
+                formula: adhoc.formula,
+                signals,
+                dt,
+            })
+        })
+    }
+
+    /// The robustness signal ρ(φ, τ, t) for every sample t.
+    #[pyo3(signature = (names, arrays, is_bool, times=None))]
+    fn robustness_signal<'py>(
+        &self,
+        py: Python<'py>,
+        names: Vec<String>,
+        arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        is_bool: Vec<bool>,
+        times: Option<PyReadonlyArray1<'py, f64>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        guard(|| {
+            let cols = self.columns(&names, &arrays, &is_bool)?;
+            let tl = self.timeline(times.as_ref(), cols.len.unwrap_or(0))?;
+            let mut out = signals_of(py, &self.programs, &cols, tl.as_ref())?;
+            Ok(PyArray1::from_vec(py, out.remove(0)))
+        })
+    }
+
+    /// ρ(φ, τ, 0).
+    #[pyo3(signature = (names, arrays, is_bool, times=None))]
+    fn robustness<'py>(
+        &self,
+        py: Python<'py>,
+        names: Vec<String>,
+        arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        is_bool: Vec<bool>,
+        times: Option<PyReadonlyArray1<'py, f64>>,
+    ) -> PyResult<f64> {
+        guard(|| {
+            let cols = self.columns(&names, &arrays, &is_bool)?;
+            let tl = self.timeline(times.as_ref(), cols.len.unwrap_or(0))?;
+            if tl.is_some() {
+                return Ok(signals_of(py, &self.programs, &cols, tl.as_ref())?[0][0]);
+            }
+            let program = &self.programs.samples;
+            let trace = make_trace(program, &cols, true)?;
+            py.detach(|| try_evaluate_with(program, &trace, |s| s[0][0]))
+                .map_err(value_err)
+        })
+    }
+
+    /// The explanation (critical predicate and sample) as a JSON list of one.
+    #[pyo3(signature = (names, arrays, is_bool, times=None))]
+    fn explain<'py>(
+        &self,
+        py: Python<'py>,
+        names: Vec<String>,
+        arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        is_bool: Vec<bool>,
+        times: Option<PyReadonlyArray1<'py, f64>>,
+    ) -> PyResult<String> {
+        guard(|| {
+            let cols = self.columns(&names, &arrays, &is_bool)?;
+            let tl = self.timeline(times.as_ref(), cols.len.unwrap_or(0))?;
+            explanations(py, &self.programs, &cols, tl.as_ref(), Some(self.dt))
+        })
+    }
+
+    fn input_names(&self) -> PyResult<Vec<String>> {
+        guard(|| Ok(self.programs.samples.inputs.iter().map(|i| i.name.clone()).collect()))
+    }
+
+    fn spec_names(&self) -> PyResult<Vec<String>> {
+        guard(|| Ok(self.programs.samples.roots.iter().map(|r| r.name.clone()).collect()))
+    }
+
+    /// The declared signals (name, type).
+    fn signals(&self) -> PyResult<Vec<(String, String)>> {
+        guard(|| Ok(self.signals.iter().map(|(n, t)| (n.clone(), t.to_string())).collect()))
+    }
+
+    fn ir(&self) -> PyResult<String> {
+        guard(|| Ok(self.programs.samples.to_string()))
+    }
+
+    /// A fresh online monitor of the formula.
+    fn monitor(&self) -> PyResult<PyMonitor> {
+        guard(|| {
+            Ok(PyMonitor {
+                inner: Monitor::new(self.programs.samples.clone()),
                 broken: false,
             })
         })
@@ -667,6 +989,12 @@ impl PyMonitor {
         guard_state(&mut self.broken, || Ok(inner.len()))
     }
 
+    /// How many leading samples the monitor has forgotten (`current()` starts there).
+    fn offset(&mut self) -> PyResult<usize> {
+        let inner = &self.inner;
+        guard_state(&mut self.broken, || Ok(inner.offset()))
+    }
+
     /// Panics on purpose in the middle of a call: the test that the monitor is then
     /// marked broken and refuses further use. Not part of the API.
     fn _panic_for_tests(&mut self) -> PyResult<()> {
@@ -771,6 +1099,7 @@ fn _stlc(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add_function(wrap_pyfunction!(_load, m)?)?;
         m.add_function(wrap_pyfunction!(_compile, m)?)?;
         m.add_class::<PyTask>()?;
+        m.add_class::<PyFormula>()?;
         m.add_class::<PyMonitor>()?;
         m.add_class::<reward_kernel::PyRewardKernel>()?;
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;

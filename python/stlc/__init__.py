@@ -18,6 +18,9 @@ from ._stlc import CompileError, InternalError, __version__, _robustness_signal
 
 __all__ = [
     "CompileError",
+    "Explanation",
+    "Formula",
+    "Robustness",
     "InternalError",
     "Monitor",
     "Task",
@@ -116,6 +119,8 @@ def update_frontier(
 
 
 from .task import Monitor, Task, compile, load  # noqa: E402  (task.py uses _columns above)
+from .formula import Formula  # noqa: E402
+from .results import Explanation, Robustness  # noqa: E402
 
 
 def __getattr__(name: str) -> object:

@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _checks, _stlc
+from .results import Explanation, Robustness
 
 ArrayLike = Union[npt.ArrayLike, np.ndarray]
 Trace = Mapping[str, ArrayLike]
@@ -189,8 +190,20 @@ def _columns(
     return columns(signals, what, arg)
 
 
+def _times(times: ArrayLike | None) -> np.ndarray | None:
+    """Timestamps as a contiguous float64 (N,) array; the checks that need the trace
+    (length, finite, strictly increasing) are made in Rust, naming `times`."""
+    if times is None:
+        return None
+    a = _checks.float_array("times", times)
+    if a.ndim != 1:
+        raise ValueError(f"times has shape {a.shape}; expected (N,), one time per sample")
+    return a
+
+
 class Monitor:
-    """Online monitor over a task's specs: `push` one sample, `push_many` a chunk.
+    """Online monitor over a task's specs (or a `Formula`'s, one spec named `formula`):
+    `push` one sample, `push_many` a chunk.
 
     A spec's robustness at time t is final once sample t + H has arrived, H its delay
     (`delays`); past-time specs are exact at once. `verdicts()` returns the newly final
@@ -198,7 +211,8 @@ class Monitor:
     (a push after it is a `ValueError`: start a new monitor for a new trace).
     """
 
-    def __init__(self, task: Task) -> None:
+    def __init__(self, task: Any) -> None:
+        # `task`: a Task or a Formula (both have `_t` and `signals`).
         self._m = task._t.monitor()
         self._inputs = task._t.input_names()
         self._specs = task._t.spec_names()
@@ -332,6 +346,23 @@ class Monitor:
     def delays(self) -> dict[str, int | None]:
         return dict(zip(self._specs, self._m.delays()))
 
+    def robustness(self) -> Robustness:
+        """ρ(φ, τ, 0) of every spec for the trace so far (windows clipped at its end, as
+        offline; final once `finish()` was called or the delay has passed). A `ValueError`
+        once the monitor has forgotten time 0 (long streams keep only what later values
+        need): read `verdicts()` as they come then."""
+        if self._m.offset() > 0:
+            raise ValueError(
+                f"the monitor no longer holds time 0 (it keeps the last samples only, from "
+                f"{self._m.offset()} on); read its verdicts() as they come instead"
+            )
+        values = []
+        for name, v in zip(self._specs, self._m.current()):
+            if len(v) == 0:
+                raise ValueError(f"no sample yet: push one before asking for the robustness of `{name}`")
+            values.append(float(v[0]))
+        return Robustness(self._specs, values)
+
     def __len__(self) -> int:
         return len(self._m)
 
@@ -422,24 +453,33 @@ class Task:
         """The optimised program of the specs (`stlc check --emit ir`)."""
         return str(self._t.ir())
 
-    def robustness(self, trace: Trace, normalized: bool = False) -> np.ndarray:
-        """ρ(φ, τ, 0) of every spec (in `spec_names` order); normalised into [−Δ, Δ] with
-        `normalized=True`. `trace` maps each signal the specs read to its samples."""
+    def robustness(self, trace: Trace, normalized: bool = False, times: ArrayLike | None = None) -> Robustness:
+        """ρ(φ, τ, 0) of every spec: spec name -> float in `spec_names` order (`np.asarray`
+        of it is the array of values); normalised into [−Δ, Δ] with `normalized=True`.
+        `trace` maps each signal the specs read to its samples; `times` (optional) gives
+        their timestamps in seconds for irregular sampling (see `Formula`; a window of k
+        samples is k times the environment's sample period, or k seconds without one)."""
         norm = _checks.flag("normalized", normalized)
-        raw = self._t.robustness(*_columns(trace))
-        return self._t.normalize(raw) if norm else raw
+        raw = self._t.robustness(*_columns(trace), _times(times))
+        return Robustness(self.spec_names, self._t.normalize(raw) if norm else raw)
+
+    def explain(self, trace: Trace, times: ArrayLike | None = None) -> dict[str, Explanation]:
+        """For each spec, the predicate and the sample that decide its robustness (see
+        `Explanation`): spec name -> Explanation, in `spec_names` order."""
+        docs = json.loads(self._t.explain(*_columns(trace), _times(times)))
+        return {d["spec"]: Explanation.from_json(d) for d in docs}
 
     def normalize(self, raw: ArrayLike) -> np.ndarray:
         """Each spec's normalised robustness, from raw values (one per spec)."""
-        a = _checks.float_array("raw", raw)
+        a = _checks.float_array("raw", np.asarray(raw) if isinstance(raw, Robustness) else raw)
         if a.ndim != 1:
             raise ValueError(f"raw has shape {a.shape}; expected ({len(self.specs)},), one value per spec")
         return self._t.normalize(a)
 
-    def robustness_signal(self, trace: Trace, spec: str) -> np.ndarray:
-        """The whole robustness signal of one spec."""
+    def robustness_signal(self, trace: Trace, spec: str, times: ArrayLike | None = None) -> np.ndarray:
+        """The whole robustness signal of one spec (`times` as for `robustness`)."""
         _checks.string("spec", spec)
-        return self._t.robustness_signal(*_columns(trace), spec)
+        return self._t.robustness_signal(*_columns(trace), spec, _times(times))
 
     def prefix_robustness(self, trace: Trace) -> np.ndarray:
         """p_t = ρ(φ, τ[0..=t], 0): shape (specs, T)."""

@@ -65,14 +65,15 @@ def test_errors_name_the_culprit(tmp_path: Path) -> None:
 def test_robustness_matches_ad_hoc_formulas() -> None:
     t = stlc.load(TASKS / "door.task")
     tr = door_trace()
+    # A mapping spec -> ρ (np.asarray gives the values in spec order).
     raw = t.robustness(tr)
-    assert raw[0] == pytest.approx(stlc.robustness("eventually (hinge >= 0.3)", tr))
-    assert raw[1] == pytest.approx(stlc.robustness("eventually (norm(to_handle) < 0.2)", tr))
+    assert raw["open"] == pytest.approx(stlc.robustness("eventually (hinge >= 0.3)", tr))
+    assert raw["reach"] == pytest.approx(stlc.robustness("eventually (norm(to_handle) < 0.2)", tr))
     norm = t.robustness(tr, normalized=True)
     scales = [s.scale for s in t.specs]
-    np.testing.assert_allclose(norm, t.learn.delta * np.tanh(raw / scales))
+    np.testing.assert_allclose(norm, t.learn.delta * np.tanh(np.asarray(raw) / scales))
     sig = t.robustness_signal(tr, "open")
-    assert sig.shape == (60,) and sig[0] == raw[0]
+    assert sig.shape == (60,) and sig[0] == raw["open"]
 
 
 def test_prefix_robustness_is_robustness_of_each_prefix() -> None:

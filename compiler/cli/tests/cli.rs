@@ -628,3 +628,68 @@ fn run_with_a_python_that_lacks_stlc_says_so() {
     assert!(err.contains("make quickstart"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn eval_explain_names_the_critical_predicate_and_sample() {
+    let dir = scratch("explain");
+    let trace = dir.join("door.csv");
+    std::fs::write(
+        &trace,
+        "hinge,to_handle[0],to_handle[1],to_handle[2]\n0,0.5,0.1,0.1\n0.1,0.3,0.1,0\n0.21,0.1,0.05,0\n0.15,0.1,0,0\n",
+    )
+    .unwrap();
+    let t = trace.to_str().unwrap();
+    let out = stlc(&["eval", "tasks/door.task", "--trace", t, "--explain"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert!(s.contains("open: violated, robustness -0.09"), "{s}");
+    assert!(
+        s.contains("decided by `hinge >= 0.3` at sample 2 (t = 0.1 s): hinge = 0.21, needs >= 0.3"),
+        "{s}"
+    );
+    assert!(s.contains("path: eventually (hinge >= 0.3) @ 0  ->  hinge >= 0.3 @ 2"), "{s}");
+    assert!(s.contains("reach: holds, robustness 0.1"), "{s}");
+    let out = stlc(&["eval", "tasks/door.task", "--trace", t, "--explain", "--format", "json"]);
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let e = &doc["specs"][0]["explanation"];
+    assert_eq!(e["predicate"], "hinge >= 0.3");
+    assert_eq!(e["sample"], 2);
+    assert_eq!(e["time"], 0.1);
+    assert_eq!(e["lhs"]["value"], 0.21);
+    assert_eq!(e["rhs"]["value"], 0.3);
+    assert_eq!(e["op"], ">=");
+    assert_eq!(e["value"], e["robustness"]);
+    assert_eq!(e["path"].as_array().unwrap().len(), 2);
+    assert_eq!(doc["specs"][1]["explanation"]["predicate"], "norm(to_handle) <= 0.2");
+    // An ad-hoc formula, and an empty window (the value is the identity).
+    let out = stlc(&[
+        "eval",
+        "--formula",
+        "always[5,6](x > 0) && eventually[0,1](y > 0.5)",
+        "--trace",
+        "tests/fixtures/traces/xy.csv",
+        "--explain",
+        "--format",
+        "json",
+    ]);
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let e = &doc["explanation"];
+    assert_eq!(e["robustness"], doc["robustness"]);
+    assert_eq!(e["cause"], "predicate");
+    assert_eq!(e["path"][0]["op"], "and");
+    let out = stlc(&[
+        "eval",
+        "--formula",
+        "always[5,6](x > 0)",
+        "--trace",
+        "tests/fixtures/traces/xy.csv",
+        "--explain",
+    ]);
+    let s = text(&out.stdout);
+    assert!(s.starts_with("inf\n"), "{s}");
+    assert!(s.contains("its window holds no sample of the trace, so its value is inf"), "{s}");
+    // Without --explain the output is unchanged.
+    let out = stlc(&["eval", "tasks/door.task", "--trace", t, "--format", "json"]);
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(doc["specs"][0].get("explanation").is_none());
+}

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from .explain import failure_section
 from .rundir import RunDir
 
 __all__ = ["plot_cycles", "write"]
@@ -102,7 +103,10 @@ def write(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]], summary: 
             f"| {p['seed']} | {100 * p['success_rate']:.0f} % | {100 * p['spec_satisfaction']:.0f} % "
             f"| {p['mean_length']:.1f} |"
         )
-    lines += ["", "## Cycles", ""]
+    lines.append("")
+    # Filled when the evaluation kept its failed episodes' explanations (learn/explain.py).
+    lines += failure_section(ev.get("failures", []))
+    lines += ["## Cycles", ""]
     for name in plots:
         lines += [f"![{name[:-4]}](plots/{name})", ""]
     if metrics:
