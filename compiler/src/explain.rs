@@ -255,7 +255,11 @@ pub fn text(p: &Program, sig: &[Vec<f64>], e: &Explanation, time: TimeBase<'_>) 
         Some(t) => format!("sample {k} (t = {} s)", num(t)),
         None => format!("sample {k}"),
     };
-    let verdict = if e.robustness >= 0.0 { "holds" } else { "violated" };
+    let verdict = if e.robustness >= 0.0 {
+        "holds"
+    } else {
+        "violated"
+    };
     let mut out = format!("{}: {verdict}, robustness {}\n", e.spec, num(e.robustness));
     let what = formula_text(p, crit.node);
     match e.cause {

@@ -97,7 +97,13 @@ fn timed_window(x: &[f64], t: usize, w: &Window, past: bool) -> Vec<usize> {
     let lo = w.lo as f64;
     (0..n)
         .filter(|&j| {
-            let holds_until = |edge: f64| if j + 1 < n { x[j + 1] > edge } else { x[j] >= edge };
+            let holds_until = |edge: f64| {
+                if j + 1 < n {
+                    x[j + 1] > edge
+                } else {
+                    x[j] >= edge
+                }
+            };
             if past {
                 x[j] <= x[t] - lo && (j + 1 == n || x[j + 1] > x[t] - hi)
             } else {
@@ -558,26 +564,49 @@ fn check_explanation(
     naive0: f64,
 ) -> Result<(), TestCaseError> {
     use stlc_runtime::explain::{comparison, margin, Cause};
-    let (ex, nodes) = stlc_runtime::explain(p, trace, clock).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let (ex, nodes) =
+        stlc_runtime::explain(p, trace, clock).map_err(|e| TestCaseError::fail(e.to_string()))?;
     prop_assert_eq!(ex.len(), 1);
     let e = &ex[0];
-    prop_assert!(same(e.robustness, naive0), "{src}: explained {} naive {naive0}\n{p}", e.robustness);
+    prop_assert!(
+        same(e.robustness, naive0),
+        "{src}: explained {} naive {naive0}\n{p}",
+        e.robustness
+    );
     prop_assert_eq!(e.path[0].node, p.roots[0].node);
     prop_assert_eq!(e.path[0].sample, 0);
     let crit = e.critical();
     let alone = stlc_runtime::Program {
-        roots: vec![stlc_runtime::Root { name: "critical".into(), node: crit.node }],
+        roots: vec![stlc_runtime::Root {
+            name: "critical".into(),
+            node: crit.node,
+        }],
         ..p.clone()
     };
     let v = match clock {
         stlc_runtime::Clock::Samples(_) => evaluate(&alone, trace).remove(0)[crit.sample],
-        stlc_runtime::Clock::Times(_) => stlc_runtime::evaluate_clocked(&alone, trace, clock).unwrap().remove(0)[crit.sample],
+        stlc_runtime::Clock::Times(_) => stlc_runtime::evaluate_clocked(&alone, trace, clock)
+            .unwrap()
+            .remove(0)[crit.sample],
     };
-    prop_assert!(same(v, crit.value), "{src}: critical node {} at {}: {v} vs {}\n{p}", crit.node, crit.sample, crit.value);
+    prop_assert!(
+        same(v, crit.value),
+        "{src}: critical node {} at {}: {v} vs {}\n{p}",
+        crit.node,
+        crit.sample,
+        crit.value
+    );
     let signed = if e.negated { -v } else { v };
     match e.cause {
-        Cause::Predicate => prop_assert!(same(signed, naive0), "{src}: critical {signed}, robustness {naive0}\npath {:?}\n{p}", e.path),
-        Cause::EmptyWindow => prop_assert!(naive0.is_infinite() && same(signed, naive0), "{src}: empty window but ρ = {naive0}"),
+        Cause::Predicate => prop_assert!(
+            same(signed, naive0),
+            "{src}: critical {signed}, robustness {naive0}\npath {:?}\n{p}",
+            e.path
+        ),
+        Cause::EmptyWindow => prop_assert!(
+            naive0.is_infinite() && same(signed, naive0),
+            "{src}: empty window but ρ = {naive0}"
+        ),
     }
     if let (Cause::Predicate, Some(c)) = (e.cause, comparison(p, &nodes, crit.node, crit.sample)) {
         if c.rhs.is_some() && matches!(p.nodes[crit.node as usize], stlc_runtime::Op::Sub(..)) {
@@ -587,7 +616,11 @@ fn check_explanation(
     // Along the path each value is the one above it (negated under a `not`).
     for w in e.path.windows(2) {
         let flip = matches!(p.nodes[w[0].node as usize], stlc_runtime::Op::Neg(_));
-        prop_assert!(same(if flip { -w[1].value } else { w[1].value }, w[0].value), "{src}: path {:?}", e.path);
+        prop_assert!(
+            same(if flip { -w[1].value } else { w[1].value }, w[0].value),
+            "{src}: path {:?}",
+            e.path
+        );
     }
     Ok(())
 }

@@ -16,11 +16,11 @@ use pyo3::types::{PyBool, PyList, PyTuple};
 
 use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError};
+use stlc_compiler::explain::{self as explain_text, timestamps_unsupported, TimeBase};
 use stlc_compiler::{
     bindings, check_source_with, compile_formula, hir, ir, render, show, types::Ty, Diagnostic,
     Overrides, SourceFile,
 };
-use stlc_compiler::explain::{self as explain_text, timestamps_unsupported, TimeBase};
 use stlc_runtime::{
     evaluate_clocked, incremental::MonitorError, normalize, prefix_robustness, try_evaluate,
     try_evaluate_with, Clock, InputKind, Monitor, Program, Timeline, Trace,
@@ -155,14 +155,20 @@ fn run(py: Python<'_>, program: &Program, cols: &Columns<'_>) -> PyResult<Vec<Ve
 }
 
 /// The timestamps of a trace of `len` samples, checked (`ValueError` naming `times`).
-fn timeline(times: Option<&PyReadonlyArray1<'_, f64>>, period: f64, len: usize) -> PyResult<Option<Timeline>> {
+fn timeline(
+    times: Option<&PyReadonlyArray1<'_, f64>>,
+    period: f64,
+    len: usize,
+) -> PyResult<Option<Timeline>> {
     let Some(t) = times else { return Ok(None) };
     let view = t.as_array();
     let data: Cow<'_, [f64]> = match view.as_slice() {
         Some(s) => Cow::Borrowed(s),
         None => Cow::Owned(view.to_vec()),
     };
-    Timeline::new(&data, period, len).map(Some).map_err(value_err)
+    Timeline::new(&data, period, len)
+        .map(Some)
+        .map_err(value_err)
 }
 
 /// Every root's signal: on the sample clock with the optimised program, or, with
@@ -198,7 +204,11 @@ fn explanations(
             Clock::Samples(cols.len.unwrap_or(0)),
             TimeBase::Period(period),
         ),
-        Some(tl) => (&programs.timed, Clock::Times(tl), TimeBase::Times(tl.times())),
+        Some(tl) => (
+            &programs.timed,
+            Clock::Times(tl),
+            TimeBase::Times(tl.times()),
+        ),
     };
     let trace = make_trace(program, cols, false)?;
     let (found, nodes) = py
@@ -409,7 +419,13 @@ impl PyTask {
         arrays: &'a [PyReadonlyArrayDyn<'_, f64>],
         is_bool: &[bool],
     ) -> PyResult<Columns<'a>> {
-        declared_columns(self.declared_signals(), &self.program, names, arrays, is_bool)
+        declared_columns(
+            self.declared_signals(),
+            &self.program,
+            names,
+            arrays,
+            is_bool,
+        )
     }
 
     /// Seconds per sample: the environment's, or 1 when it has none (FrozenLake).
@@ -699,7 +715,11 @@ impl PyFormula {
         declared_columns(declared, &self.programs.samples, names, arrays, is_bool)
     }
 
-    fn timeline(&self, times: Option<&PyReadonlyArray1<'_, f64>>, len: usize) -> PyResult<Option<Timeline>> {
+    fn timeline(
+        &self,
+        times: Option<&PyReadonlyArray1<'_, f64>>,
+        len: usize,
+    ) -> PyResult<Option<Timeline>> {
         if times.is_some() {
             if let Some(why) = timestamps_unsupported(&self.formula) {
                 return Err(PyValueError::new_err(format!(
@@ -716,7 +736,13 @@ impl PyFormula {
     /// `_Formula(formula, names, types, dt)`: `types` are type names (`scalar`, `bool`,
     /// `vec3`); `dt` is the sample period in seconds (durations, timestamps).
     #[new]
-    fn new(py: Python<'_>, formula: &str, names: Vec<String>, types: Vec<String>, dt: f64) -> PyResult<PyFormula> {
+    fn new(
+        py: Python<'_>,
+        formula: &str,
+        names: Vec<String>,
+        types: Vec<String>,
+        dt: f64,
+    ) -> PyResult<PyFormula> {
         guard(|| {
             if !(dt.is_finite() && dt > 0.0) {
                 return Err(PyValueError::new_err(format!(
@@ -724,7 +750,9 @@ impl PyFormula {
                 )));
             }
             if names.len() != types.len() {
-                return Err(PyValueError::new_err("names and types must have the same length"));
+                return Err(PyValueError::new_err(
+                    "names and types must have the same length",
+                ));
             }
             let mut signals = Vec::with_capacity(names.len());
             for (n, t) in names.iter().zip(&types) {
@@ -751,8 +779,9 @@ impl PyFormula {
                 };
                 signals.push((n.clone(), ty));
             }
-            let adhoc = compile_formula(formula, &signals, Some(dt))
-                .map_err(|diags| compile_error(py, &SourceFile::new("<formula>", formula), &diags))?;
+            let adhoc = compile_formula(formula, &signals, Some(dt)).map_err(|diags| {
+                compile_error(py, &SourceFile::new("<formula>", formula), &diags)
+            })?;
             Ok(PyFormula {
                 programs: Programs {
                     samples: ir::lower_formula(&adhoc, true),
@@ -824,16 +853,38 @@ impl PyFormula {
     }
 
     fn input_names(&self) -> PyResult<Vec<String>> {
-        guard(|| Ok(self.programs.samples.inputs.iter().map(|i| i.name.clone()).collect()))
+        guard(|| {
+            Ok(self
+                .programs
+                .samples
+                .inputs
+                .iter()
+                .map(|i| i.name.clone())
+                .collect())
+        })
     }
 
     fn spec_names(&self) -> PyResult<Vec<String>> {
-        guard(|| Ok(self.programs.samples.roots.iter().map(|r| r.name.clone()).collect()))
+        guard(|| {
+            Ok(self
+                .programs
+                .samples
+                .roots
+                .iter()
+                .map(|r| r.name.clone())
+                .collect())
+        })
     }
 
     /// The declared signals (name, type).
     fn signals(&self) -> PyResult<Vec<(String, String)>> {
-        guard(|| Ok(self.signals.iter().map(|(n, t)| (n.clone(), t.to_string())).collect()))
+        guard(|| {
+            Ok(self
+                .signals
+                .iter()
+                .map(|(n, t)| (n.clone(), t.to_string()))
+                .collect())
+        })
     }
 
     fn ir(&self) -> PyResult<String> {

@@ -118,9 +118,9 @@ def update_frontier(
     )
 
 
-from .task import Monitor, Task, compile, load  # noqa: E402  (task.py uses _columns above)
 from .formula import Formula  # noqa: E402
 from .results import Explanation, Robustness  # noqa: E402
+from .task import Monitor, Task, compile, load  # noqa: E402  (task.py uses _columns above)
 
 
 def __getattr__(name: str) -> object:

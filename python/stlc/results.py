@@ -126,7 +126,13 @@ class Explanation:
             op=d["op"],
             rhs=side(d["rhs"]),
             path=tuple(
-                PathStep(p["formula"], p["op"], int(p["sample"]), None if p["time"] is None else _num(p["time"]), _num(p["value"]))
+                PathStep(
+                    p["formula"],
+                    p["op"],
+                    int(p["sample"]),
+                    None if p["time"] is None else _num(p["time"]),
+                    _num(p["value"]),
+                )
                 for p in d["path"]
             ),
         )
@@ -176,7 +182,8 @@ class Explanation:
         rhs = f"{self.rhs.value:.4g}"
         if self.rhs.text != rhs and not _is_number(self.rhs.text):
             rhs = f"{self.rhs.text} = {rhs}"
-        return f"`{self.spec}` {verdict}: {self.lhs.text} {verb} {self.lhs.value:.4g} at {when}, needs {sym} {rhs}{neg}"
+        value = f"{self.lhs.value:.4g}"
+        return f"`{self.spec}` {verdict}: {self.lhs.text} {verb} {value} at {when}, needs {sym} {rhs}{neg}"
 
     def __str__(self) -> str:
         return self.sentence()

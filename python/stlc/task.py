@@ -453,7 +453,9 @@ class Task:
         """The optimised program of the specs (`stlc check --emit ir`)."""
         return str(self._t.ir())
 
-    def robustness(self, trace: Trace, normalized: bool = False, times: ArrayLike | None = None) -> Robustness:
+    def robustness(
+        self, trace: Trace, normalized: bool = False, times: ArrayLike | None = None
+    ) -> Robustness:
         """ρ(φ, τ, 0) of every spec: spec name -> float in `spec_names` order (`np.asarray`
         of it is the array of values); normalised into [−Δ, Δ] with `normalized=True`.
         `trace` maps each signal the specs read to its samples; `times` (optional) gives

@@ -32,9 +32,19 @@ pub struct Timeline {
 /// Why timestamps cannot be used. Every message names the `times` argument.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TimesError {
-    Length { expected: usize, found: usize },
-    NotFinite { index: usize, value: f64 },
-    NotIncreasing { index: usize, previous: f64, value: f64 },
+    Length {
+        expected: usize,
+        found: usize,
+    },
+    NotFinite {
+        index: usize,
+        value: f64,
+    },
+    NotIncreasing {
+        index: usize,
+        previous: f64,
+        value: f64,
+    },
     Period(f64),
 }
 
@@ -160,11 +170,10 @@ impl Clock<'_> {
                 if lo >= n {
                     return None;
                 }
-                let hi = w
-                    .hi
-                    .and_then(|h| usize::try_from(h).ok())
-                    .and_then(|h| h.checked_add(i))
-                    .map_or(n - 1, |h| h.min(n - 1));
+                let hi =
+                    w.hi.and_then(|h| usize::try_from(h).ok())
+                        .and_then(|h| h.checked_add(i))
+                        .map_or(n - 1, |h| h.min(n - 1));
                 Some((lo, hi))
             }
             Clock::Times(t) => {
@@ -174,7 +183,10 @@ impl Clock<'_> {
                     return None;
                 }
                 // The sample active at `start`: the last one at or before it.
-                let first = x.partition_point(|&v| le(v, start)).saturating_sub(1).max(i);
+                let first = x
+                    .partition_point(|&v| le(v, start))
+                    .saturating_sub(1)
+                    .max(i);
                 let last = match w.hi {
                     Some(h) => {
                         let end = x[i] + h as f64;
@@ -196,10 +208,9 @@ impl Clock<'_> {
                 if lo > i {
                     return None;
                 }
-                let first = w
-                    .hi
-                    .and_then(|h| usize::try_from(h).ok())
-                    .map_or(0, |h| i.saturating_sub(h));
+                let first =
+                    w.hi.and_then(|h| usize::try_from(h).ok())
+                        .map_or(0, |h| i.saturating_sub(h));
                 Some((first, i - lo))
             }
             Clock::Times(t) => {

@@ -63,7 +63,11 @@ impl Explanation {
 }
 
 /// Every root's explanation, from every node's signal under `clock`.
-pub fn explain_signals(program: &Program, signals: &[Vec<f64>], clock: &Clock<'_>) -> Vec<Explanation> {
+pub fn explain_signals(
+    program: &Program,
+    signals: &[Vec<f64>],
+    clock: &Clock<'_>,
+) -> Vec<Explanation> {
     program
         .roots
         .iter()
@@ -72,7 +76,10 @@ pub fn explain_signals(program: &Program, signals: &[Vec<f64>], clock: &Clock<'_
             let mut e = Explanation {
                 root: r,
                 spec: root.name.clone(),
-                robustness: signals[root.node as usize].first().copied().unwrap_or(f64::NAN),
+                robustness: signals[root.node as usize]
+                    .first()
+                    .copied()
+                    .unwrap_or(f64::NAN),
                 path: Vec::new(),
                 cause: Cause::Predicate,
                 negated: false,
@@ -115,7 +122,13 @@ fn first_equal(x: &[f64], range: (usize, usize), v: f64) -> Option<usize> {
     (range.0..=range.1).find(|&k| x[k] == v)
 }
 
-fn descend(program: &Program, sig: &[Vec<f64>], clock: &Clock<'_>, root: NodeId, e: &mut Explanation) {
+fn descend(
+    program: &Program,
+    sig: &[Vec<f64>],
+    clock: &Clock<'_>,
+    root: NodeId,
+    e: &mut Explanation,
+) {
     let (mut node, mut k) = (root, 0usize);
     let Some(&first) = sig[root as usize].first() else {
         return;
@@ -146,39 +159,56 @@ fn descend(program: &Program, sig: &[Vec<f64>], clock: &Clock<'_>, root: NodeId,
                     return;
                 }
                 // Latest first: the sample closest to now decides, as for since.
-                Some((lo, hi)) => (lo..=hi).rev().find(|&j| at(*a)[j] == value).map(|j| (*a, j)),
+                Some((lo, hi)) => (lo..=hi)
+                    .rev()
+                    .find(|&j| at(*a)[j] == value)
+                    .map(|j| (*a, j)),
             },
-            Op::Until(hi, a, b) => clock
-                .future_range(k, Window::new(0, *hi))
-                .and_then(|(_, last)| {
-                    // max over t' of min(ψ(t'), min φ[k, t')): the first t' that gives it.
-                    let (phi, psi) = (at(*a), at(*b));
-                    let mut run = (f64::INFINITY, k);
-                    for t in k..=last {
-                        let m = MinAgg::op(run.0, psi[t]);
-                        if m == value {
-                            return Some(if psi[t] == value { (*b, t) } else { (*a, run.1) });
+            Op::Until(hi, a, b) => {
+                clock
+                    .future_range(k, Window::new(0, *hi))
+                    .and_then(|(_, last)| {
+                        // max over t' of min(ψ(t'), min φ[k, t')): the first t' that gives it.
+                        let (phi, psi) = (at(*a), at(*b));
+                        let mut run = (f64::INFINITY, k);
+                        for t in k..=last {
+                            let m = MinAgg::op(run.0, psi[t]);
+                            if m == value {
+                                return Some(if psi[t] == value {
+                                    (*b, t)
+                                } else {
+                                    (*a, run.1)
+                                });
+                            }
+                            if phi[t] < run.0 {
+                                run = (phi[t], t);
+                            }
                         }
-                        if phi[t] < run.0 {
-                            run = (phi[t], t);
+                        None
+                    })
+            }
+            Op::Since(hi, a, b) => {
+                clock
+                    .past_range(k, Window::new(0, *hi))
+                    .and_then(|(first, _)| {
+                        let (phi, psi) = (at(*a), at(*b));
+                        let mut run = (f64::INFINITY, k);
+                        for t in (first..=k).rev() {
+                            let m = MinAgg::op(run.0, psi[t]);
+                            if m == value {
+                                return Some(if psi[t] == value {
+                                    (*b, t)
+                                } else {
+                                    (*a, run.1)
+                                });
+                            }
+                            if phi[t] < run.0 {
+                                run = (phi[t], t);
+                            }
                         }
-                    }
-                    None
-                }),
-            Op::Since(hi, a, b) => clock.past_range(k, Window::new(0, *hi)).and_then(|(first, _)| {
-                let (phi, psi) = (at(*a), at(*b));
-                let mut run = (f64::INFINITY, k);
-                for t in (first..=k).rev() {
-                    let m = MinAgg::op(run.0, psi[t]);
-                    if m == value {
-                        return Some(if psi[t] == value { (*b, t) } else { (*a, run.1) });
-                    }
-                    if phi[t] < run.0 {
-                        run = (phi[t], t);
-                    }
-                }
-                None
-            }),
+                        None
+                    })
+            }
             // A negated formula (`!(p until q)`, which the compiler cannot push inside):
             // its operand's value is −ρ.
             Op::Neg(a) if selects(program, *a) => {
@@ -216,7 +246,12 @@ pub struct Comparison {
 }
 
 /// The sides of the predicate at `node` (a formula position), read at sample `k`.
-pub fn comparison(program: &Program, sig: &[Vec<f64>], node: NodeId, k: usize) -> Option<Comparison> {
+pub fn comparison(
+    program: &Program,
+    sig: &[Vec<f64>],
+    node: NodeId,
+    k: usize,
+) -> Option<Comparison> {
     match &program.nodes[node as usize] {
         Op::BoolInput(_) | Op::Const(_) => None,
         Op::Sub(a, b) => Some(Comparison {

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import random
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -25,24 +26,38 @@ def random_trace(rng: random.Random, n: int) -> dict[str, np.ndarray]:
 
 def test_formula_compiles_once_and_agrees_with_the_module_functions() -> None:
     rng = random.Random(3)
-    for i in range(40):
+    for _ in range(40):
         src = formula(rng, rng.randint(1, 4))
         f = stlc.Formula(src, {"x": "scalar", "y": "scalar"})
         for _ in range(3):
             tr = random_trace(rng, rng.randint(1, 15))
             assert f.robustness(tr) == stlc.robustness(src, tr), src
-            np.testing.assert_array_equal(f.robustness_signal(tr), stlc.robustness_signal(src, tr), err_msg=src)
+            np.testing.assert_array_equal(
+                f.robustness_signal(tr), stlc.robustness_signal(src, tr), err_msg=src
+            )
 
 
 def test_formula_types_from_names_or_example_arrays() -> None:
-    f = stlc.Formula("norm(v) < 1 && b && x > 0", {"v": np.zeros((2, 3)), "b": np.array([True]), "x": "scalar"})
+    f = stlc.Formula(
+        "norm(v) < 1 && b && x > 0", {"v": np.zeros((2, 3)), "b": np.array([True]), "x": "scalar"}
+    )
     assert [(s.name, s.type) for s in f.signals] == [("v", "vec3"), ("b", "bool"), ("x", "scalar")]
-    assert f.inputs == ["v[0]", "v[1]", "v[2]", "b", "x"] or set(f.inputs) == {"v[0]", "v[1]", "v[2]", "b", "x"}
+    assert f.inputs == ["v[0]", "v[1]", "v[2]", "b", "x"] or set(f.inputs) == {
+        "v[0]",
+        "v[1]",
+        "v[2]",
+        "b",
+        "x",
+    }
     tr = {"v": np.full((3, 3), 0.1), "b": np.array([True, True, False]), "x": np.array([1.0, 2.0, 3.0])}
     assert f.robustness(tr) == stlc.robustness("norm(v) < 1 && b && x > 0", tr)
-    with pytest.raises(ValueError, match=r"signals: `x` has type `matrix`; a signal is `scalar`, `bool` or `vecN`"):
+    with pytest.raises(
+        ValueError, match=r"signals: `x` has type `matrix`; a signal is `scalar`, `bool` or `vecN`"
+    ):
         stlc.Formula("x > 0", {"x": "matrix"})
-    with pytest.raises(ValueError, match=r"`v` has shape \(3, 2\), but it is declared `vec3`: expected \(3, 3\)"):
+    with pytest.raises(
+        ValueError, match=r"`v` has shape \(3, 2\), but it is declared `vec3`: expected \(3, 3\)"
+    ):
         f.robustness({**tr, "v": np.zeros((3, 2))})
     with pytest.raises(ValueError, match=r"signal `x` is missing from the trace.*declared `scalar`"):
         f.robustness({"v": tr["v"], "b": tr["b"]})
@@ -54,7 +69,9 @@ def test_formula_hints_for_short_operators_and_colon_intervals() -> None:
     # `F`/`G` are the operators: as signal names they are refused up front, and in a
     # formula they get the hint.
     assert stlc.Formula("F(x > 0)", {"x": "scalar"}).robustness({"x": np.array([-1.0, 2.0])}) == 2.0
-    with pytest.raises(ValueError, match="signals: `F` is the operator `eventually`, so it cannot name a signal"):
+    with pytest.raises(
+        ValueError, match="signals: `F` is the operator `eventually`, so it cannot name a signal"
+    ):
         stlc.Formula("x > 0", {"F": "scalar", "x": "scalar"})
     with pytest.raises(stlc.CompileError) as e:
         stlc.Formula("always(G > 0)", {"x": "scalar"})
@@ -116,24 +133,29 @@ def test_regular_timestamps_give_the_sample_semantics() -> None:
         tr = random_trace(rng, rng.randint(1, 15))
         n = len(tr["x"])
         times = 7.0 + np.arange(n) * dt
-        np.testing.assert_array_equal(f.robustness_signal(tr, times=times), f.robustness_signal(tr), err_msg=src)
+        np.testing.assert_array_equal(
+            f.robustness_signal(tr, times=times), f.robustness_signal(tr), err_msg=src
+        )
 
 
 def test_bad_timestamps_are_value_errors_naming_times() -> None:
     f = stlc.Formula("eventually[0s, 1s](x > 0)", {"x": "scalar"}, dt=0.5)
     x = {"x": np.array([0.1, 0.2, 0.3])}
-    for times, message in [
+    cases: list[tuple[Any, str]] = [
         ([0.0, 1.0, 1.0], r"times must be strictly increasing, but times\[2\] = 1 follows 1"),
         ([0.0, 2.0, 1.0], r"times must be strictly increasing"),
         ([0.0, np.nan, 1.0], "times is NaN at sample 1"),
         ([0.0, 1.0], "times has 2 values, but the signals have 3 samples"),
         (np.zeros((3, 1)), r"times has shape \(3, 1\); expected \(N,\)"),
-    ]:
+    ]
+    for times, message in cases:
         with pytest.raises(ValueError, match=message):
             f.robustness(x, times=times)
     with pytest.raises(TypeError, match="times"):
         f.robustness(x, times=["a", "b", "c"])
-    with pytest.raises(ValueError, match="times: this formula cannot be evaluated on a trace with timestamps: `next`"):
+    with pytest.raises(
+        ValueError, match="times: this formula cannot be evaluated on a trace with timestamps: `next`"
+    ):
         stlc.Formula("next (x > 0)", {"x": "scalar"}).robustness(x, times=[0.0, 1.0, 2.5])
     with pytest.raises(ValueError, match="`until` and `since` with a lower bound above 0"):
         stlc.Formula("(x > 0) until[1, 3] (x > 1)", {"x": "scalar"}).robustness(x, times=[0.0, 1.0, 2.5])
@@ -142,7 +164,10 @@ def test_bad_timestamps_are_value_errors_naming_times() -> None:
 def test_task_robustness_with_timestamps_counts_the_sample_period() -> None:
     text = (TASKS / "panda_reach.task").read_text()
     assert "spec reach = eventually (d <= 0.2)" in text
-    reach = stlc.compile(text.replace("spec reach = eventually (d <= 0.2)", "spec near = eventually[0s, 0.2s] (d <= 0.1)"), base_dir=TASKS)
+    reach = stlc.compile(
+        text.replace("spec reach = eventually (d <= 0.2)", "spec near = eventually[0s, 0.2s] (d <= 0.1)"),
+        base_dir=TASKS,
+    )
     dt = reach.env.sample_period
     d = np.array([0.5, 0.4, 0.05, 0.3])
     # Sample 2 at 0.5 s is outside [0, 0.2 s] once the times are stretched.
@@ -189,10 +214,12 @@ def dense_cases():
 
 
 @pytest.mark.parametrize("src,times,sig,reach", list(dense_cases()))
-def test_timestamps_match_rtamt_dense_time(src: str, times: np.ndarray, sig: dict[str, np.ndarray], reach: int) -> None:
-    got = stlc.Formula(src.replace(" and ", " && ").replace(" or ", " || "), {"x": "scalar", "y": "scalar"}).robustness_signal(
-        sig, times=times
-    )
+def test_timestamps_match_rtamt_dense_time(
+    src: str, times: np.ndarray, sig: dict[str, np.ndarray], reach: int
+) -> None:
+    got = stlc.Formula(
+        src.replace(" and ", " && ").replace(" or ", " || "), {"x": "scalar", "y": "scalar"}
+    ).robustness_signal(sig, times=times)
     out = rtamt_dense(src, times, sig)
     starts = np.array([t for t, _ in out])
     for i, t in enumerate(times):
@@ -212,11 +239,15 @@ def test_timestamps_match_rtamt_dense_time(src: str, times: np.ndarray, sig: dic
 
 def test_task_explain_names_the_critical_predicate_and_time() -> None:
     door = stlc.load(TASKS / "door.task")
-    tr = {"hinge": np.array([0.0, 0.1, 0.21, 0.15]), "to_handle": np.array([[0.5, 0.1, 0.1], [0.3, 0.1, 0], [0.1, 0.05, 0], [0.1, 0, 0]])}
+    tr = {
+        "hinge": np.array([0.0, 0.1, 0.21, 0.15]),
+        "to_handle": np.array([[0.5, 0.1, 0.1], [0.3, 0.1, 0], [0.1, 0.05, 0], [0.1, 0, 0]]),
+    }
     ex = door.explain(tr)
     assert list(ex) == ["open", "reach"]
     e = ex["open"]
     assert (e.predicate, e.sample, e.cause, e.holds) == ("hinge >= 0.3", 2, "predicate", False)
+    assert door.env.sample_period is not None
     assert e.time == pytest.approx(2 * door.env.sample_period)
     assert e.lhs is not None and e.rhs is not None
     assert (e.lhs.text, e.lhs.value, e.op, e.rhs.value) == ("hinge", 0.21, ">=", 0.3)

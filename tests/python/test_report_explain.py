@@ -28,6 +28,7 @@ def door_episode(hinge: list[float], dist: float) -> Episode:
 def test_failed_episodes_become_sentences_in_the_report(tmp_path: Path) -> None:
     door = stlc.load(TASKS / "door.task")
     dt = door.env.sample_period
+    assert dt is not None
     episodes = [
         door_episode([0.0, 0.35, 0.4], 0.05),  # both specs hold: not a failure
         door_episode([0.0, 0.1, 0.21, 0.15], 0.05),  # `open` fails at sample 2
@@ -37,7 +38,9 @@ def test_failed_episodes_become_sentences_in_the_report(tmp_path: Path) -> None:
     assert [r["episode"] for r in records] == ["b", "c"]
     # Strict JSON (summary.json): ±∞ would be strings.
     json.loads(json.dumps(records, allow_nan=False))
-    assert sentences(records[0]) == [f"`open` violated: hinge reached 0.21 at t = {2 * dt:.4g} s, needs ≥ 0.3"]
+    assert sentences(records[0]) == [
+        f"`open` violated: hinge reached 0.21 at t = {2 * dt:.4g} s, needs ≥ 0.3"
+    ]
     (reach,) = sentences(records[1])
     assert reach.startswith("`reach` violated: norm(to_handle) came down to 0.5196 at t = 0 s, needs ≤ 0.2")
     assert failure_records(door, episodes, labels=["a", "b", "c"], limit=1) == records[:1]

@@ -170,9 +170,8 @@ fn evaluate_trace(r: &Request<'_>) -> Result<(), Failure> {
     let period = dt.or_else(|| specs.as_ref().and_then(|t| t.env.schema.sample_period));
     let explanations = if explain {
         let clock = Clock::Samples(trace.len());
-        let (found, nodes) = stlc_runtime::explain(&program, &trace, &clock).map_err(|e| {
-            Failure::new(EXIT_ERRORS, format!("{}: {e}", trace_path.display()))
-        })?;
+        let (found, nodes) = stlc_runtime::explain(&program, &trace, &clock)
+            .map_err(|e| Failure::new(EXIT_ERRORS, format!("{}: {e}", trace_path.display())))?;
         let base = TimeBase::Period(period);
         Some(
             found

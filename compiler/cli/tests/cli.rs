@@ -647,9 +647,20 @@ fn eval_explain_names_the_critical_predicate_and_sample() {
         s.contains("decided by `hinge >= 0.3` at sample 2 (t = 0.1 s): hinge = 0.21, needs >= 0.3"),
         "{s}"
     );
-    assert!(s.contains("path: eventually (hinge >= 0.3) @ 0  ->  hinge >= 0.3 @ 2"), "{s}");
+    assert!(
+        s.contains("path: eventually (hinge >= 0.3) @ 0  ->  hinge >= 0.3 @ 2"),
+        "{s}"
+    );
     assert!(s.contains("reach: holds, robustness 0.1"), "{s}");
-    let out = stlc(&["eval", "tasks/door.task", "--trace", t, "--explain", "--format", "json"]);
+    let out = stlc(&[
+        "eval",
+        "tasks/door.task",
+        "--trace",
+        t,
+        "--explain",
+        "--format",
+        "json",
+    ]);
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let e = &doc["specs"][0]["explanation"];
     assert_eq!(e["predicate"], "hinge >= 0.3");
@@ -660,7 +671,10 @@ fn eval_explain_names_the_critical_predicate_and_sample() {
     assert_eq!(e["op"], ">=");
     assert_eq!(e["value"], e["robustness"]);
     assert_eq!(e["path"].as_array().unwrap().len(), 2);
-    assert_eq!(doc["specs"][1]["explanation"]["predicate"], "norm(to_handle) <= 0.2");
+    assert_eq!(
+        doc["specs"][1]["explanation"]["predicate"],
+        "norm(to_handle) <= 0.2"
+    );
     // An ad-hoc formula, and an empty window (the value is the identity).
     let out = stlc(&[
         "eval",
@@ -687,7 +701,10 @@ fn eval_explain_names_the_critical_predicate_and_sample() {
     ]);
     let s = text(&out.stdout);
     assert!(s.starts_with("inf\n"), "{s}");
-    assert!(s.contains("its window holds no sample of the trace, so its value is inf"), "{s}");
+    assert!(
+        s.contains("its window holds no sample of the trace, so its value is inf"),
+        "{s}"
+    );
     // Without --explain the output is unchanged.
     let out = stlc(&["eval", "tasks/door.task", "--trace", t, "--format", "json"]);
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
