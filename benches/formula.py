@@ -21,11 +21,16 @@ FORMULAS = [
 
 
 def per_call(f, repeat: int) -> float:
+    """µs per call: the best of 5 rounds (the machine is shared; the minimum is the
+    least disturbed)."""
     f()
-    t0 = time.perf_counter()
-    for _ in range(repeat):
-        f()
-    return (time.perf_counter() - t0) / repeat * 1e6
+    best = float("inf")
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(max(1, repeat // 5)):
+            f()
+        best = min(best, (time.perf_counter() - t0) / max(1, repeat // 5))
+    return best * 1e6
 
 
 def main() -> None:

@@ -13,6 +13,8 @@ import pytest
 import rtamt
 import stlc
 from formulas import SIGNALS, formula
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 TASKS = Path(__file__).resolve().parents[2] / "tasks"
 
@@ -285,3 +287,51 @@ def test_explain_with_timestamps_reports_the_given_time() -> None:
     assert e.sentence() == "`formula` violated: x dropped to 0.05 at t = 1.7 s, needs ≥ 0.1"
     empty = stlc.Formula("always[5,6](x >= 0.1)", {"x": "scalar"}).explain({"x": np.array([0.5, 0.3])})
     assert empty.cause == "empty_window" and empty.robustness == np.inf
+
+
+# ---------------------------------------------------------------- hostile input
+
+SOME_FORMULAS = [
+    "always[0,3](x > 0.1)",
+    "eventually(x < y) && historically[1,2](y >= 0)",
+    "next (x > 0)",
+    "(x > 0) until[1,2] (y > 0)",
+    "first_time(x > 0.5) <= 3",
+]
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    src=st.sampled_from(SOME_FORMULAS),
+    n=st.integers(0, 6),
+    times=st.one_of(
+        st.none(),
+        st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), max_size=7),
+        st.lists(st.integers(-3, 10), max_size=7),
+        st.just("abc"),
+        st.just([[0.0, 1.0]]),
+    ),
+    dt=st.sampled_from([1.0, 0.1, 0.0, -1.0, float("nan")]),
+)
+def test_formula_with_any_times_raises_only_ordinary_errors(src: str, n: int, times: Any, dt: float) -> None:
+    rng = np.random.default_rng(n)
+    trace = {"x": rng.normal(size=n), "y": rng.normal(size=n)}
+
+    def check(call: Any) -> None:
+        try:
+            out = call()
+        except (TypeError, ValueError) as e:
+            assert not isinstance(e, stlc.InternalError) and str(e)
+            return
+        if isinstance(out, stlc.Explanation):
+            out = out.robustness
+        assert not np.any(np.isnan(np.asarray(out, dtype=float)))
+
+    try:
+        f = stlc.Formula(src, {"x": "scalar", "y": "scalar"}, dt=dt)
+    except ValueError as e:
+        assert "dt" in str(e)
+        return
+    check(lambda: f.robustness(trace, times=times))
+    check(lambda: f.robustness_signal(trace, times=times))
+    check(lambda: f.explain(trace, times=times))
