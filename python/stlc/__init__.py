@@ -18,6 +18,9 @@ from ._stlc import CompileError, InternalError, __version__, _robustness_signal
 
 __all__ = [
     "CompileError",
+    "Explanation",
+    "Formula",
+    "Robustness",
     "InternalError",
     "Monitor",
     "Task",
@@ -115,6 +118,8 @@ def update_frontier(
     )
 
 
+from .formula import Formula  # noqa: E402
+from .results import Explanation, Robustness  # noqa: E402
 from .task import Monitor, Task, compile, load  # noqa: E402  (task.py uses _columns above)
 
 

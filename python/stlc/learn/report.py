@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from .explain import failure_section
 from .rundir import RunDir
 
 __all__ = ["plot_cycles", "write"]
@@ -131,7 +132,10 @@ def write(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]], summary: 
                 lines.append(
                     f"| {int(r['timesteps'])} | {float(r['wall_s']):.0f} | {ok:.0f} % | {hold:.0f} % |"
                 )
-    lines += ["", "## Cycles", ""]
+    lines.append("")
+    # Filled when the evaluation kept its failed episodes' explanations (learn/explain.py).
+    lines += failure_section(ev.get("failures", []))
+    lines += ["## Cycles", ""]
     for name in plots:
         lines += [f"![{name[:-4]}](plots/{name})", ""]
     if metrics:
