@@ -12,7 +12,7 @@ PY := $(VENV)/bin/python
 TARGET_DIR := $(or $(CARGO_TARGET_DIR),target)
 TASKS := $(wildcard tasks/*.task)
 
-.PHONY: quickstart test venv build develop bench bench-robustness fuzz
+.PHONY: results results-page quickstart test venv build develop bench bench-robustness fuzz
 
 # The virtualenv, with every pinned Python dependency (python/requirements.txt).
 $(VENV)/.installed: python/requirements.txt
@@ -68,6 +68,16 @@ test: build develop
 	$(VENV)/bin/mypy python/stlc tests/python --ignore-missing-imports
 	$(PY) -m pytest -q -p no:cacheprovider tests/python
 	$(PY) -m pytest -q -p no:cacheprovider tests/lsp
+
+# The sweeps of docs/results.md (every variant × 5 seeds; hours on 2 cores, see the
+# header of benches/sweeps.sh), then its tables and plots rebuilt from their sweep.json.
+# A killed `make results` goes on where it stopped. One sweep: benches/sweeps.sh NAME.
+results: build develop
+	benches/sweeps.sh
+
+# Only the tables and plots, from the sweep.json files already there.
+results-page:
+	$(PY) benches/results_page.py sweeps/results
 
 bench:
 	cargo bench -p stlc-compiler --bench check

@@ -1,5 +1,6 @@
-//! The arguments of the commands that hand over to Python (`stlc run`, `stlc demos`),
-//! declared once.
+//! The arguments of the commands that hand over to Python (`stlc run`, `stlc demos`,
+//! `stlc sweep`), declared once, and the two small syntaxes of `sweep` (`--seeds 0-4`,
+//! `--variant NAME:key=value,...`), parsed here for both sides.
 //!
 //! `stlc run` checks the task in Rust, then runs `python -m stlc.learn run` with the
 //! arguments as given. Both sides parse them: the CLI builds its clap subcommands from
@@ -186,8 +187,176 @@ pub const DEMOS: CommandSpec = CommandSpec {
     ],
 };
 
+pub const SWEEP: CommandSpec = CommandSpec {
+    name: "sweep",
+    about: "Run a task over seeds × variants on Ray (each trial an ordinary run directory) and tabulate success with 95 % confidence intervals.",
+    args: &[
+        task_arg("The task file.", None),
+        opt(
+            "seeds",
+            ArgValue::Text { repeat: false },
+            "SEEDS",
+            "Training seeds: `0-4`, `0,3,7` or a mix (`0-2,9`) (default: 0-4).",
+        ),
+        opt(
+            "variant",
+            ArgValue::Text { repeat: true },
+            "NAME:KEY=VALUE,...",
+            "A variant: a name and the settings it changes (`bc:learn.algo=bc`; `NAME:` alone is the task as it is). Repeatable; default one variant `task`.",
+        ),
+        SET,
+        opt(
+            "out",
+            ArgValue::Path,
+            "DIR",
+            "The sweep directory: one run directory per trial, sweep.json, sweep.md (default sweeps/<task>-<date>).",
+        ),
+        opt(
+            "resume",
+            ArgValue::Flag,
+            "",
+            "Go on with the sweep in --out: finished trials are kept, unfinished ones resumed (`stlc run --resume`).",
+        ),
+        opt(
+            "address",
+            ArgValue::Text { repeat: false },
+            "ADDR",
+            "An existing Ray cluster (`ray start --head` prints it; `auto` finds a local one); default a local Ray started for this sweep.",
+        ),
+        opt(
+            "cpus-per-trial",
+            ArgValue::Int { min: 1 },
+            "N",
+            "CPUs each trial declares to Ray (default 1).",
+        ),
+        opt(
+            "max-cpus",
+            ArgValue::Int { min: 1 },
+            "N",
+            "CPUs of the local Ray (default: all of this machine's); ignored with --address.",
+        ),
+    ],
+};
+
 /// Every command declared here.
-pub const COMMANDS: &[CommandSpec] = &[RUN, DEMOS];
+pub const COMMANDS: &[CommandSpec] = &[RUN, DEMOS, SWEEP];
+
+/// The variant a sweep runs when none is given: the task as it is.
+pub const DEFAULT_VARIANT: &str = "task";
+
+/// The seeds a sweep runs when none are given.
+pub const DEFAULT_SEEDS: &str = "0-4";
+
+/// Most trials one sweep may have: far beyond any sensible sweep, and a typo such as
+/// `--seeds 0-100000000` is an error, not a list of a hundred million directories.
+pub const MAX_SEEDS: u64 = 10_000;
+
+/// One `--variant NAME:key=value,...`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Variant {
+    pub name: String,
+    /// `block.key=value` each, exactly as `--set` takes them.
+    pub overrides: Vec<String>,
+}
+
+/// `NAME:key=value,key=value`. Commas inside brackets, parentheses or quotes belong to
+/// the value (`learn.net=[64, 64]`, `reward.model=mlp[32,32]`). The name is a word of
+/// letters, digits, `_`, `-` and `.`: it names the trials' directories.
+pub fn parse_variant(text: &str) -> Result<Variant, String> {
+    let (name, rest) = match text.split_once(':') {
+        Some((n, r)) => (n.trim(), r),
+        None => (text.trim(), ""),
+    };
+    if name.is_empty() {
+        return Err(format!(
+            "--variant {text:?}: no name before `:` (e.g. `bc:learn.algo=bc`)"
+        ));
+    }
+    if let Some(c) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.')))
+    {
+        return Err(format!(
+            "--variant {text:?}: the name `{name}` has {c:?}; a name is letters, digits, `_`, `-` and `.`"
+        ));
+    }
+    let mut overrides = Vec::new();
+    let (mut depth, mut quoted, mut start) = (0i32, false, 0usize);
+    let mut push = |piece: &str| -> Result<(), String> {
+        let piece = piece.trim();
+        if piece.is_empty() {
+            return Ok(());
+        }
+        if !piece.contains('=') {
+            return Err(format!(
+                "--variant {name}: `{piece}` is not `block.key=value`"
+            ));
+        }
+        overrides.push(piece.to_string());
+        Ok(())
+    };
+    let bytes = rest.as_bytes();
+    for (i, &b) in bytes.iter().enumerate() {
+        match b {
+            b'"' => quoted = !quoted,
+            b'[' | b'(' if !quoted => depth += 1,
+            b']' | b')' if !quoted => depth -= 1,
+            b',' if !quoted && depth <= 0 => {
+                push(&rest[start..i])?;
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    push(&rest[start..])?;
+    Ok(Variant {
+        name: name.to_string(),
+        overrides,
+    })
+}
+
+/// `0-4`, `0,3,7`, `0-2,9`: the seeds in the order given, each once.
+pub fn parse_seeds(text: &str) -> Result<Vec<u64>, String> {
+    let bad = |why: &str| format!("--seeds {text:?}: {why} (e.g. `0-4` or `0,3,7`)");
+    let num = |s: &str| -> Result<u64, String> {
+        s.trim()
+            .parse::<u64>()
+            .ok()
+            .filter(|n| *n <= u64::from(u32::MAX))
+            .ok_or_else(|| {
+                bad(&format!(
+                    "`{}` is not a seed in [0, {}]",
+                    s.trim(),
+                    u32::MAX
+                ))
+            })
+    };
+    let mut out: Vec<u64> = Vec::new();
+    for part in text.split(',') {
+        if part.trim().is_empty() {
+            return Err(bad("an empty entry"));
+        }
+        let (lo, hi) = match part.split_once('-') {
+            Some((a, b)) => (num(a)?, num(b)?),
+            None => {
+                let n = num(part)?;
+                (n, n)
+            }
+        };
+        if hi < lo {
+            return Err(bad(&format!("the range `{}` runs backwards", part.trim())));
+        }
+        if hi - lo >= MAX_SEEDS || out.len() as u64 + hi - lo >= MAX_SEEDS {
+            return Err(bad(&format!("more than {MAX_SEEDS} seeds")));
+        }
+        for s in lo..=hi {
+            if !out.contains(&s) {
+                out.push(s);
+            }
+        }
+    }
+    Ok(out)
+}
 
 /// The tables as JSON, for the Python side: `{"run": {"about", "args": [...]}, ...}`.
 pub fn json() -> Value {
@@ -248,6 +417,48 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn variants_split_at_top_level_commas() {
+        let v = parse_variant("small:learn.net=[64, 64],reward.model=mlp[8,8], learn.cycles=2")
+            .unwrap();
+        assert_eq!(v.name, "small");
+        assert_eq!(
+            v.overrides,
+            [
+                "learn.net=[64, 64]",
+                "reward.model=mlp[8,8]",
+                "learn.cycles=2"
+            ]
+        );
+        let v = parse_variant(r#"f:demos.source=file("a,b.npz")"#).unwrap();
+        assert_eq!(v.overrides, [r#"demos.source=file("a,b.npz")"#]);
+        assert_eq!(
+            parse_variant("plain").unwrap().overrides,
+            Vec::<String>::new()
+        );
+        assert!(parse_variant(":learn.cycles=2")
+            .unwrap_err()
+            .contains("no name"));
+        assert!(parse_variant("a b:x=1")
+            .unwrap_err()
+            .contains("letters, digits"));
+        assert!(parse_variant("a:learn.cycles")
+            .unwrap_err()
+            .contains("block.key=value"));
+    }
+
+    #[test]
+    fn seeds_are_ranges_and_lists() {
+        assert_eq!(parse_seeds("0-4").unwrap(), [0, 1, 2, 3, 4]);
+        assert_eq!(parse_seeds("3, 0-1,3").unwrap(), [3, 0, 1]);
+        assert!(parse_seeds("4-0").unwrap_err().contains("backwards"));
+        assert!(parse_seeds("x").unwrap_err().contains("not a seed"));
+        assert!(parse_seeds("0,,1").unwrap_err().contains("empty"));
+        assert!(parse_seeds("0-100000000")
+            .unwrap_err()
+            .contains("more than"));
     }
 
     #[test]

@@ -99,6 +99,8 @@ pub enum ValueKind {
     DemoSource,
     /// `[obs.a, obs.b]`.
     ObsList,
+    /// `learned`, `constant`, `env_dense` or `env_sparse`.
+    RewardSource,
 }
 
 impl ValueKind {
@@ -135,6 +137,7 @@ impl ValueKind {
             ValueKind::RewardModel => "`mlp[h1, h2, ...]` or `gp`".into(),
             ValueKind::DemoSource => "`expert`, `scripted` or `file(\"path.npz\")`".into(),
             ValueKind::ObsList => "a list of observations `[obs.a, obs.b]`".into(),
+            ValueKind::RewardSource => "`learned`, `constant`, `env_dense` or `env_sparse`".into(),
         }
     }
 }
@@ -247,10 +250,11 @@ pub const REWARD_KEYS: &[KeySpec] = &[
     KeySpec::new("lr", float(0.0, false, 1.0, true), "Learning rate of the reward model.", "1e-3"),
     KeySpec::new("form", ValueKind::Sym(&["state", "offset", "potential"]), "How the learned state reward R enters RL: `state` r = R(s′) (the paper); `offset` r = R(s′) − range, never positive, so an episode that ends on success is not cut short to farm reward; `potential` r = γ·Φ(s′) − Φ(s) with Φ = R + range ≥ 0 (potential-based shaping, for episodes that end on success and on failure).", "state"),
     KeySpec::new("features", ValueKind::Sym(&["signals", "inputs"]), "What the reward model reads: the task's signals computed from the reward inputs (the same function of the state for every goal, so it generalises across goals), or the raw `inputs`.", "signals"),
+    KeySpec::new("source", ValueKind::RewardSource, "The reward the policy is trained on: `learned` (AL-STL's reward model), `constant` (0 at every step: an uninformed reward, the PGA end bonus and the environment's termination kept; an ablation), or the environment's own reward, `env_dense` or `env_sparse` (the RL baseline, with no PGA bonus: the only setting under which a run sees that reward).", "learned"),
 ];
 
 pub const LEARN_KEYS: &[KeySpec] = &[
-    KeySpec::new("algo", ValueKind::Sym(&["tqc", "sac", "a2c", "ppo"]), "The RL algorithm.", "required"),
+    KeySpec::new("algo", ValueKind::Sym(&["tqc", "sac", "a2c", "ppo", "bc", "gail", "airl"]), "The learning algorithm: an RL algorithm for AL-STL (`tqc`, `sac`, `a2c`, `ppo`), or an imitation-learning baseline on the same demonstrations: behaviour cloning (`bc`), GAIL or AIRL (the `imitation` library, PPO generator).", "required"),
     KeySpec::new("her", ValueKind::Bool, "Hindsight experience replay (goal environments, off-policy algorithms).", "false"),
     KeySpec::new("timesteps", int(1, MAX_STEPS), "Total environment steps, split evenly across the cycles.", "required"),
     KeySpec::new("cycles", int(1, MAX_STEPS), "AL-STL cycles (reward refit, training, frontier update).", "5"),
@@ -276,7 +280,8 @@ pub const LEARN_KEYS: &[KeySpec] = &[
     KeySpec::new("normalize_reward", ValueKind::Bool, "Normalise rewards (VecNormalize).", "true"),
     KeySpec::new("seed", int(0, MAX_SEED), "Training seed.", "0"),
     KeySpec::new("eval_episodes", int(1, MAX_EPISODES), "Evaluation episodes per seed.", "20"),
-    KeySpec::new("eval_seeds", ValueKind::IntList { min: 0, max: MAX_SEED }, "Evaluation seeds.", "[0, 1, 2, 3, 4]"),
+    KeySpec::new("eval_seeds", ValueKind::IntList { min: 0, max: MAX_SEED }, "Evaluation seeds (the evaluation environments are seeded apart from every training seed).", "[0, 1, 2, 3, 4]"),
+    KeySpec::new("bc_epochs", int(1, 1_000_000), "Epochs of behaviour cloning over the demonstrations (`algo = bc`).", "200"),
 ];
 
 pub const SPEC_ATTRS: &[KeySpec] = &[KeySpec::new(
@@ -552,6 +557,7 @@ fn validate(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) 
         (ValueKind::Frontier, _) => frontier_ok(v, spec, span, what, sink),
         (ValueKind::RewardModel, _) => reward_model_ok(v, spec, span, what, sink),
         (ValueKind::DemoSource, _) => demo_source_ok(v, spec, span, what, sink),
+        (ValueKind::RewardSource, _) => reward_source_ok(v, spec, span, what, sink),
         (ValueKind::ObsList, Const::List(items)) => items.iter().all(|i| match i {
             Const::Obs(..) => true,
             other => {
@@ -716,6 +722,29 @@ fn demo_source_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut 
                 spec,
                 span,
             ));
+            false
+        }
+        _ => {
+            sink.push(wrong_type(spec, v, span, what));
+            false
+        }
+    }
+}
+
+const REWARD_SOURCES: &[&str] = &["learned", "constant", "env_dense", "env_sparse"];
+
+fn reward_source_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) -> bool {
+    match v {
+        Const::Sym(s) if REWARD_SOURCES.contains(&s.as_str()) => true,
+        Const::Sym(s) | Const::Call(s, _) => {
+            sink.push(
+                unknown_form(s, "a reward source", REWARD_SOURCES, spec, span).with_hint_opt(
+                    s.starts_with("env").then(|| {
+                        "say which of the environment's rewards: `env_dense` or `env_sparse`"
+                            .to_string()
+                    }),
+                ),
+            );
             false
         }
         _ => {

@@ -192,6 +192,47 @@ impl RewardFeatures {
     }
 }
 
+/// The environment's own reward, for the baseline that learns from it
+/// (`reward.source = env_dense` / `env_sparse`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EnvReward {
+    Dense,
+    Sparse,
+}
+
+impl EnvReward {
+    pub fn name(self) -> &'static str {
+        match self {
+            EnvReward::Dense => "dense",
+            EnvReward::Sparse => "sparse",
+        }
+    }
+}
+
+/// Where the reward the policy is trained on comes from (`reward.source`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RewardSource {
+    /// AL-STL: the reward model fitted to the frontier each cycle.
+    Learned,
+    /// An uninformed reward, 0 at every step (the PGA end bonus and the environment's
+    /// termination kept): the ablation that shows what the learned reward adds.
+    Constant,
+    /// The environment's own reward and nothing else (no PGA bonus): the RL baseline,
+    /// and the only setting under which a run sees that reward.
+    Env(EnvReward),
+}
+
+impl RewardSource {
+    /// As written in a task file.
+    pub fn text(self) -> String {
+        match self {
+            RewardSource::Learned => "learned".into(),
+            RewardSource::Constant => "constant".into(),
+            RewardSource::Env(r) => format!("env_{}", r.name()),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct RewardConfig {
     pub model: RewardModel,
@@ -204,6 +245,7 @@ pub struct RewardConfig {
     pub lr: f64,
     pub form: RewardForm,
     pub features: RewardFeatures,
+    pub source: RewardSource,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -212,6 +254,11 @@ pub enum Algo {
     Sac,
     A2c,
     Ppo,
+    /// Behaviour cloning from the demonstrations (no environment steps).
+    Bc,
+    /// GAIL and AIRL of the `imitation` library, with a PPO generator.
+    Gail,
+    Airl,
 }
 
 impl Algo {
@@ -221,6 +268,9 @@ impl Algo {
             Algo::Sac => "sac",
             Algo::A2c => "a2c",
             Algo::Ppo => "ppo",
+            Algo::Bc => "bc",
+            Algo::Gail => "gail",
+            Algo::Airl => "airl",
         }
     }
 
@@ -230,6 +280,9 @@ impl Algo {
             "sac" => Some(Algo::Sac),
             "a2c" => Some(Algo::A2c),
             "ppo" => Some(Algo::Ppo),
+            "bc" => Some(Algo::Bc),
+            "gail" => Some(Algo::Gail),
+            "airl" => Some(Algo::Airl),
             _ => None,
         }
     }
@@ -301,6 +354,7 @@ pub struct LearnConfig {
     pub seed: u64,
     pub eval_episodes: u32,
     pub eval_seeds: Vec<u64>,
+    pub bc_epochs: u32,
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -9,7 +9,8 @@ use serde_json::json;
 use crate::config::Const;
 use crate::envs::FieldSource;
 use crate::hir::{
-    ArithOp, Binding, Cmp, DemoSource, Formula, FrontierUpdate, RewardModel, Task, Term, Window,
+    ArithOp, Binding, Cmp, DemoSource, Formula, FrontierUpdate, RewardModel, RewardSource, Task,
+    Term, Window,
 };
 
 /// Names for printing: signals by id, observation fields by id.
@@ -187,6 +188,14 @@ fn frontier(f: FrontierUpdate) -> String {
 // Settings with structure go to JSON (and so to Python) as objects, never as their
 // source text to be parsed back: `{"kind": "mlp", "hidden": [200, 200]}`.
 
+fn source_json_reward(s: RewardSource) -> serde_json::Value {
+    match s {
+        RewardSource::Learned => json!({ "kind": "learned" }),
+        RewardSource::Constant => json!({ "kind": "constant" }),
+        RewardSource::Env(e) => json!({ "kind": "env", "reward": e.name() }),
+    }
+}
+
 fn frontier_json(f: FrontierUpdate) -> serde_json::Value {
     match f {
         FrontierUpdate::Replace => json!({ "kind": "replace" }),
@@ -297,6 +306,23 @@ pub fn text(task: &Task) -> String {
         r.form.name(),
         r.features.name()
     );
+    // Said only when it is not AL-STL's own reward, so that a baseline cannot pass for it.
+    match r.source {
+        RewardSource::Learned => {}
+        RewardSource::Constant => {
+            let _ = writeln!(
+                o,
+                "    trained on: a constant reward (ablation: no learned reward)"
+            );
+        }
+        RewardSource::Env(e) => {
+            let _ = writeln!(
+                o,
+                "    trained on: the environment's own {} reward (baseline: no learned reward, no PGA bonus)",
+                e.name()
+            );
+        }
+    }
     let l = &task.learn;
     let _ = writeln!(
         o,
@@ -394,6 +420,7 @@ pub fn json(task: &Task) -> serde_json::Value {
             "lr": task.reward.lr,
             "form": task.reward.form.name(),
             "features": task.reward.features.name(),
+            "source": source_json_reward(task.reward.source),
         },
         "learn": {
             "algo": task.learn.algo.name(),
@@ -423,6 +450,7 @@ pub fn json(task: &Task) -> serde_json::Value {
             "seed": task.learn.seed,
             "eval_episodes": task.learn.eval_episodes,
             "eval_seeds": task.learn.eval_seeds,
+            "bc_epochs": task.learn.bc_epochs,
         },
     })
 }

@@ -756,11 +756,32 @@ fn _cli_spec() -> PyResult<String> {
     guard(|| Ok(stlc_compiler::cli_args::json().to_string()))
 }
 
+/// `_sweep_variant(text)`: `--variant NAME:key=value,...` as `(name, [overrides])`;
+/// ValueError with the CLI's message when it does not parse.
+#[pyfunction]
+fn _sweep_variant(text: &str) -> PyResult<(String, Vec<String>)> {
+    guard(|| {
+        stlc_compiler::cli_args::parse_variant(text)
+            .map(|v| (v.name, v.overrides))
+            .map_err(pyo3::exceptions::PyValueError::new_err)
+    })
+}
+
+/// `_sweep_seeds(text)`: `--seeds 0-4,7` as a list; ValueError when it does not parse.
+#[pyfunction]
+fn _sweep_seeds(text: &str) -> PyResult<Vec<u64>> {
+    guard(|| {
+        stlc_compiler::cli_args::parse_seeds(text).map_err(pyo3::exceptions::PyValueError::new_err)
+    })
+}
+
 #[pymodule]
 fn _stlc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     guard(|| {
         m.add_function(wrap_pyfunction!(pga, m)?)?;
         m.add_function(wrap_pyfunction!(_cli_spec, m)?)?;
+        m.add_function(wrap_pyfunction!(_sweep_variant, m)?)?;
+        m.add_function(wrap_pyfunction!(_sweep_seeds, m)?)?;
         m.add_function(wrap_pyfunction!(peglearn, m)?)?;
         m.add_function(wrap_pyfunction!(update_frontier, m)?)?;
         m.add("CompileError", m.py().get_type::<CompileError>())?;

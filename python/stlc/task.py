@@ -118,6 +118,19 @@ class FrontierUpdate(_Setting):
         return f"merge({self.statistic})" if self.kind == "merge" else self.kind
 
 
+@dataclass(frozen=True, eq=False)
+class RewardSource(_Setting):
+    """`reward.source`: `kind` is "learned" (AL-STL), "constant" (an uninformed reward, an
+    ablation) or "env" (the environment's own `reward`, "dense" or "sparse": the RL
+    baseline)."""
+
+    kind: str
+    reward: str | None = None
+
+    def __str__(self) -> str:
+        return f"env_{self.reward}" if self.kind == "env" else self.kind
+
+
 def _setting(cls: type[Any], doc: Mapping[str, Any]) -> Any:
     fields = {k: (tuple(v) if isinstance(v, list) else v) for k, v in doc.items()}
     return cls(**fields)
@@ -148,6 +161,8 @@ class RewardConfig:
     form: str
     # What the reward model reads: "signals" or "inputs".
     features: str
+    # The reward the policy is trained on (AL-STL's learned one unless a baseline says so).
+    source: RewardSource = RewardSource("learned")
 
 
 @dataclass(frozen=True)
@@ -179,6 +194,7 @@ class LearnConfig:
     seed: int
     eval_episodes: int
     eval_seeds: tuple[int, ...]
+    bc_epochs: int = 200
 
 
 def _columns(
@@ -394,6 +410,7 @@ class Task:
             r["lr"],
             r["form"],
             r["features"],
+            _setting(RewardSource, r["source"]),
         )
         lr = dict(d["learn"])
         lr["net"] = tuple(lr["net"])

@@ -141,6 +141,16 @@ fn main() -> ExitCode {
             Some(task) => learn("demos", task),
             None => EXIT_USAGE,
         },
+        Some(("sweep", m)) => match m.get_one::<PathBuf>("task") {
+            Some(task) => sweep(
+                task,
+                m.get_one::<String>("seeds").map(String::as_str),
+                m.get_many::<String>("variant")
+                    .map(|v| v.cloned().collect())
+                    .unwrap_or_default(),
+            ),
+            None => EXIT_USAGE,
+        },
         _ => match Cli::from_arg_matches(&matches) {
             Ok(cli) => run(cli),
             Err(e) => e.exit(),
@@ -406,6 +416,51 @@ fn learn(command: &str, task: &Path) -> u8 {
         errln!("{}: ok ({w} warning{})", file.name, plural(w));
     }
     launch::hand_over(command, &args)
+}
+
+/// `stlc sweep`: the seeds and every variant are checked here, each variant's settings
+/// as `--set` checks them (on top of the `--set` ones), before Python and Ray start.
+fn sweep(task: &Path, seeds: Option<&str>, variants: Vec<String>) -> u8 {
+    if let Err(e) = cli_args::parse_seeds(seeds.unwrap_or(cli_args::DEFAULT_SEEDS)) {
+        errln!("error: {e}");
+        return EXIT_USAGE;
+    }
+    let args = launch::original_args("sweep");
+    let sets = launch::set_values(&args);
+    let mut names = std::collections::BTreeSet::new();
+    let mut parsed = Vec::new();
+    for text in &variants {
+        match cli_args::parse_variant(text) {
+            Ok(v) if !names.insert(v.name.clone()) => {
+                errln!("error: --variant {}: the name is given twice", v.name);
+                return EXIT_USAGE;
+            }
+            Ok(v) => parsed.push(v),
+            Err(e) => {
+                errln!("error: {e}");
+                return EXIT_USAGE;
+            }
+        }
+    }
+    for v in &parsed {
+        let all = [sets.clone(), v.overrides.clone()].concat();
+        let overrides = Overrides::new(format!("--variant {}", v.name), all);
+        let (file, out) = match check_and_report(task, &overrides) {
+            Ok(r) => r,
+            Err(code) => return code,
+        };
+        let (e, _) = tally(&out);
+        if e > 0 || out.task.is_none() {
+            errln!(
+                "{} with --variant {}: {e} error{}",
+                file.name,
+                v.name,
+                plural(e)
+            );
+            return EXIT_ERRORS;
+        }
+    }
+    learn("sweep", task)
 }
 
 fn explain(code: Option<&str>) -> u8 {

@@ -436,6 +436,10 @@ fn values(table: &[KeySpec], key: &str, snippets: bool) -> Vec<Item> {
             v("file(\"demos.npz\")").snippet("file(\"${1:demos.npz}\")"),
         ],
         ValueKind::ObsList => vec![v("[obs.]").snippet("[obs.$0]")],
+        ValueKind::RewardSource => ["learned", "constant", "env_dense", "env_sparse"]
+            .iter()
+            .map(|s| v(s))
+            .collect(),
         ValueKind::Int { .. } | ValueKind::Float { .. } | ValueKind::IntList { .. } => {
             let d = spec.default;
             if d.parse::<f64>().is_ok() || d.starts_with('[') {

@@ -11,8 +11,8 @@ use crate::config::{self, Const, Setting};
 use crate::diagnostic::{Diagnostic, Sink};
 use crate::envs::{ActionSpace, EnvSchema};
 use crate::hir::{
-    Algo, DemoSource, DemosConfig, FrontierUpdate, LearnConfig, Normalization, RewardConfig,
-    RewardFeatures, RewardForm, RewardModel, Signal, Statistic,
+    Algo, DemoSource, DemosConfig, EnvReward, FrontierUpdate, LearnConfig, Normalization,
+    RewardConfig, RewardFeatures, RewardForm, RewardModel, RewardSource, Signal, Statistic,
 };
 use crate::suggest;
 
@@ -272,6 +272,12 @@ impl BlockChecker<'_> {
                 .word("features")
                 .and_then(RewardFeatures::parse)
                 .unwrap_or(RewardFeatures::Signals),
+            source: match s.get("source").map(|x| &x.value) {
+                Some(Const::Sym(w)) if w == "constant" => RewardSource::Constant,
+                Some(Const::Sym(w)) if w == "env_dense" => RewardSource::Env(EnvReward::Dense),
+                Some(Const::Sym(w)) if w == "env_sparse" => RewardSource::Env(EnvReward::Sparse),
+                _ => RewardSource::Learned,
+            },
         })
     }
 
@@ -438,6 +444,7 @@ impl BlockChecker<'_> {
             eval_seeds: get
                 .ints("eval_seeds")
                 .unwrap_or_else(|| vec![0, 1, 2, 3, 4]),
+            bc_epochs: get.int("bc_epochs", 200) as u32,
         })
     }
 }

@@ -3,6 +3,7 @@
 stlc run TASK [--out DIR] [--set key=value]... [--seed N] [--no-progress]
 stlc run --resume DIR [--set learn.cycles=N] [--set learn.timesteps=N] [--no-progress]
 stlc demos TASK [--count N] [--out FILE] [--source scripted|expert] [--seed N] ...
+stlc sweep TASK [--seeds 0-4] [--variant NAME:key=value,...]... [--out DIR] [--resume] ...
 
 Exit status: 0 done (a finished run resumed: nothing to do), 1 a task that does not
 check or demonstrations that cannot be made, 2 bad arguments, files or directories,
@@ -236,6 +237,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     import stlc
 
     from .rundir import RunDirError
+    from .sweep import SweepError
 
     # User errors get one line each, never a traceback; anything else is a bug and
     # keeps its traceback.
@@ -244,6 +246,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_run(rest)
         if cmd == "demos":
             return cmd_demos(rest)
+        if cmd == "sweep":
+            from .sweep import main_sweep
+
+            return main_sweep(rest)
     except stlc.CompileError as e:
         print(getattr(e, "rendered", str(e)), file=sys.stderr)
         return 1
@@ -259,6 +265,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except (
         UsageError,
+        SweepError,
         RunDirError,
         OSError,
         ValueError,
@@ -268,7 +275,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ) as e:
         print(f"error: {_one_line(e)}", file=sys.stderr)
         return 2
-    print(f"error: unknown command `{cmd}` (run, demos)", file=sys.stderr)
+    print(f"error: unknown command `{cmd}` (run, demos, sweep)", file=sys.stderr)
     return 2
 
 

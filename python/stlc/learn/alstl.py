@@ -134,7 +134,7 @@ def run(
     finished cycle starts over. `warn` gets the warnings (default: stderr)."""
     import torch
 
-    from . import evaluate, report, training
+    from . import baselines, evaluate, report, training
     from .reward import infer_rewards, make_reward_model
 
     say_warning: Log = warn if warn is not None else (lambda m: print(m, file=sys.stderr, flush=True))
@@ -147,6 +147,18 @@ def run(
     rd = RunDir(out)
     lc = task.learn
     seed = int(lc.seed if seed is None else seed)
+    if lc.algo in baselines.IMITATION:  # BC, GAIL, AIRL: no AL-STL cycles (baselines.py)
+        return baselines.run_imitation(
+            task,
+            rd,
+            demos,
+            seed=seed,
+            resume=resume,
+            log=log,
+            config=config,
+            task_source=task_source,
+            demos_path=demos_path,
+        )
     state = None
     if resume:
         state = committed_state(rd, say_warning)
@@ -159,7 +171,7 @@ def run(
 
     # The env is built before anything is written: a missing package or a bad option
     # leaves no half-made run directory behind.
-    holder = training.RewardHolder()
+    holder = training.RewardHolder.for_task(task)
     venv = training.build_vec_env(task, seed, holder)
     settings = training.reward_settings(task)
     feat = Featurizer(task)
@@ -312,6 +324,7 @@ def run(
         "env": task.env.id,
         "algo": lc.algo,
         "her": bool(lc.her),
+        **baselines.describe(task),
         "success_rate": ev["success_rate"],
         "spec_satisfaction": ev["spec_satisfaction"],
         "episodes": ev["episodes"],

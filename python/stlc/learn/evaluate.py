@@ -13,20 +13,31 @@ from ..envs import make as make_env
 from .episode import Episode, rollout
 from .frontier import score
 
-__all__ = ["evaluate"]
+__all__ = ["EVAL_SEED_BASE", "env_seed", "evaluate"]
+
+# Evaluation seed s runs in the env seeded EVAL_SEED_BASE + s. Training seeds its envs
+# with seed + 1000·i and its candidate rollouts with seed·100003 + 1000·c + k, all far
+# below 2³¹ for the seeds a sweep uses (< 21 000), so evaluation never replays a training
+# episode's start or goal (before, evaluation seed 0 replayed the first goals of
+# training seed 0). 2³¹ + s stays within the 32-bit seeds robosuite's NumPy takes.
+EVAL_SEED_BASE = 2**31
+
+
+def env_seed(s: int) -> int:
+    """The environment seed of evaluation seed `s`."""
+    return (EVAL_SEED_BASE + int(s)) % 2**32
 
 
 def evaluate(task: Any, policy: Any, seeds: Sequence[int], episodes: int) -> dict[str, Any]:
     """Success and spec satisfaction of `policy` (obs -> action). For each seed s the env
-    is built with seed s and the first reset is seeded with s; the later resets follow
-    from it (reproducible per seed)."""
+    is built with `env_seed(s)` and the first reset is seeded with it; the later resets
+    follow from it (reproducible per seed, disjoint from the training seeds)."""
     per_seed = []
     all_eps: list[Episode] = []
     for s in seeds:
-        env = make_env(task, seed=int(s))
-        eps = [
-            rollout(env, policy, seed=int(s) if j == 0 else None, record_obs=False) for j in range(episodes)
-        ]
+        es = env_seed(s)
+        env = make_env(task, seed=es)
+        eps = [rollout(env, policy, seed=es if j == 0 else None, record_obs=False) for j in range(episodes)]
         env.close()
         sc = score(task, eps)
         per_seed.append(

@@ -76,7 +76,7 @@ def write(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]], summary: 
     plots = plot_cycles(rd, task, metrics) if metrics else []
     ev = summary.get("evaluation", {})
     lines = [
-        f"# {task.name}: AL-STL run",
+        f"# {task.name}: {summary.get('method', 'AL-STL')} run",
         "",
         f"Environment `{task.env.id}` ({task.env.kind}), {summary['algo'].upper()}"
         f"{' + HER' if summary.get('her') else ''}, {summary['timesteps']} steps in "

@@ -49,10 +49,28 @@ def is_off_policy(algo: str) -> bool:
 
 class RewardHolder:
     """The current reward model, shared by every env of a run. Until the first fit (and
-    for a model-free baseline) it returns 0."""
+    for a model-free baseline) it returns 0. `constant=True` (`reward.source = constant`
+    or `env(...)`): it stays 0 whatever model is assigned, so the cycles run as usual and
+    the policy never sees the learned reward (relabelling included)."""
 
-    def __init__(self, model: Any = None) -> None:
+    def __init__(self, model: Any = None, constant: bool = False) -> None:
+        self.constant = constant
+        self._model: Any = None
         self.model = model
+
+    @classmethod
+    def for_task(cls, task: Any) -> RewardHolder:
+        from .baselines import learns_reward
+
+        return cls(constant=not learns_reward(task))
+
+    @property
+    def model(self) -> Any:
+        return self._model
+
+    @model.setter
+    def model(self, model: Any) -> None:
+        self._model = None if self.constant else model
 
     def __call__(self, x: Any) -> Any:
         if self.model is None:
@@ -173,6 +191,11 @@ class ShapedHerReplayBuffer(HerReplayBuffer):  # type: ignore[misc]
 def make_train_env(task: Any, seed: int, holder: RewardHolder, settings: EnvSettings) -> Any:
     from stable_baselines3.common.monitor import Monitor
 
+    from .baselines import env_reward_env
+
+    if task.reward.source.kind == "env":
+        # The RL baseline: the environment's own reward and termination, nothing added.
+        return Monitor(env_reward_env(task, seed), info_keywords=("is_success",))
     env: Any = make_task_env(task, seed=seed)
     env = SignalRecorder(env, task, online=False)
     env = LearnedReward(
