@@ -132,8 +132,8 @@ def run(
     (`resume_overrides`, the `--set` values that did it, are recorded in config.json). A
     finished run is not run again: its summary is returned as it is. A directory with no
     finished cycle starts over. `warn` gets the warnings (default: stderr)."""
+    from . import baselines, evaluate, report, training
     from . import curve as learning_curve
-    from . import evaluate, report, training
     from .buffers import prefill
     from .reward import infer_rewards, make_reward_model
 
@@ -145,6 +145,18 @@ def run(
     # under load); docs/algorithm.md has the numbers for the policy update.
     training.use_threads(int(lc.threads))
     seed = int(lc.seed if seed is None else seed)
+    if lc.algo in baselines.IMITATION:  # BC, GAIL, AIRL: no AL-STL cycles (baselines.py)
+        return baselines.run_imitation(
+            task,
+            rd,
+            demos,
+            seed=seed,
+            resume=resume,
+            log=log,
+            config=config,
+            task_source=task_source,
+            demos_path=demos_path,
+        )
     state = None
     if resume:
         state = committed_state(rd, say_warning)
@@ -157,7 +169,7 @@ def run(
 
     # The env is built before anything is written: a missing package or a bad option
     # leaves no half-made run directory behind.
-    holder = training.RewardHolder()
+    holder = training.RewardHolder.for_task(task)
     venv = training.build_vec_env(task, seed, holder)
     settings = training.reward_settings(task)
     feat = Featurizer(task)
@@ -333,6 +345,7 @@ def run(
         "env": task.env.id,
         "algo": lc.algo,
         "her": bool(lc.her),
+        **baselines.describe(task),
         "success_rate": ev["success_rate"],
         "spec_satisfaction": ev["spec_satisfaction"],
         "episodes": ev["episodes"],

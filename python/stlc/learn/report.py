@@ -87,7 +87,7 @@ def write(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]], summary: 
     }
     has_curve = learning_curve.plot(rd.plots / "curve.png", task.name, points, final)
     lines = [
-        f"# {task.name}: AL-STL run",
+        f"# {task.name}: {summary.get('method', 'AL-STL')} run",
         "",
         f"Environment `{task.env.id}` ({task.env.kind}), {summary['algo'].upper()}"
         f"{' + HER' if summary.get('her') else ''}, {summary['timesteps']} steps in "
