@@ -414,7 +414,7 @@ pub fn check_entries(
         seen.insert(key, entry.key.span);
         let Some(spec) = specs.iter().find(|s| s.name == key) else {
             let names = specs.iter().map(|s| s.name);
-            let hint = suggest::did_you_mean(key, names);
+            let best = suggest::closest(key, names);
             let known = specs
                 .iter()
                 .map(|s| format!("`{}`", s.name))
@@ -427,7 +427,7 @@ pub fn check_entries(
                     format!("unknown key `{key}` in {what}"),
                 )
                 .with_label("not a key of this block")
-                .with_hint_opt(hint)
+                .with_suggestion(entry.key.span, key, best)
                 .with_note(format!("the keys are {known}")),
             );
             continue;
@@ -583,7 +583,7 @@ fn choice_ok(
     } else {
         Code::UnknownChoice
     };
-    let hint = suggest::did_you_mean(s, choices.iter().copied());
+    let best = suggest::closest(s, choices.iter().copied());
     let shown = if quoted {
         format!("\"{s}\"")
     } else {
@@ -596,7 +596,7 @@ fn choice_ok(
             format!("`{shown}` is not a valid `{}` in {what}", spec.name),
         )
         .with_label(format!("expected {}", spec.kind.describe()))
-        .with_hint_opt(hint),
+        .with_suggestion(span, s, best),
     );
     false
 }
@@ -616,7 +616,11 @@ fn frontier_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sin
                         format!("`{stat}` is not a merge statistic"),
                     )
                     .with_label("expected `min`, `max` or `mean`")
-                    .with_hint_opt(suggest::did_you_mean(stat, STATS.iter().copied())),
+                    .with_suggestion(
+                        span,
+                        stat,
+                        suggest::closest(stat, STATS.iter().copied()),
+                    ),
                 );
                 false
             }
@@ -649,7 +653,7 @@ fn frontier_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sin
 fn unknown_form(name: &str, what: &str, forms: &[&str], spec: &KeySpec, span: Span) -> Diagnostic {
     Diagnostic::error(Code::UnknownChoice, span, format!("`{name}` is not {what}"))
         .with_label(format!("expected {}", spec.kind.describe()))
-        .with_hint_opt(suggest::did_you_mean(name, forms.iter().copied()))
+        .with_suggestion(span, name, suggest::closest(name, forms.iter().copied()))
 }
 
 fn reward_model_ok(v: &Const, spec: &KeySpec, span: Span, what: &str, sink: &mut Sink) -> bool {

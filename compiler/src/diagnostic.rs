@@ -13,6 +13,16 @@ pub struct Label {
     pub message: String,
 }
 
+/// A "did you mean" fix an editor can apply: the name `name`, written inside `span`,
+/// becomes `replacement`. `span` is the diagnostic's span, which may cover more than the
+/// name (`merge(median)`, a quoted `"PandaReach-v2"`); the name locates the edit in it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Suggestion {
+    pub span: Span,
+    pub name: String,
+    pub replacement: String,
+}
+
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Diagnostic {
     pub code: Code,
@@ -26,6 +36,9 @@ pub struct Diagnostic {
     pub notes: Vec<String>,
     /// How to fix it (`help:` lines).
     pub hints: Vec<String>,
+    /// The fixes among the hints that are a replacement of a misspelt name (the language
+    /// server's quick fixes).
+    pub suggestions: Vec<Suggestion>,
 }
 
 /// Longest message, label, note or hint, in characters. Messages quote names and values
@@ -67,6 +80,7 @@ impl Diagnostic {
             secondary: vec![],
             notes: vec![],
             hints: vec![],
+            suggestions: vec![],
         }
     }
 
@@ -99,6 +113,20 @@ impl Diagnostic {
             Some(h) => self.with_hint(h),
             None => self,
         }
+    }
+
+    /// "did you mean `best`?" as a hint, and the fix that replaces `name`, written inside
+    /// `span`, with `best` ([`crate::suggest::closest`]). Nothing when `best` is `None`.
+    pub fn with_suggestion(mut self, span: Span, name: &str, best: Option<&str>) -> Self {
+        if let Some(best) = best {
+            self.hints.push(capped(format!("did you mean `{best}`?")));
+            self.suggestions.push(Suggestion {
+                span,
+                name: name.to_string(),
+                replacement: best.to_string(),
+            });
+        }
+        self
     }
 
     pub fn is_error(&self) -> bool {

@@ -13,7 +13,7 @@
 //! - [`analysis`]: check, parse and index one version of a document;
 //! - [`checked`]: the checked form of each spec, even when the file has other errors;
 //! - [`diagnostics`]: compiler diagnostics as LSP diagnostics;
-//! - [`hover`], [`completion`], [`navigation`], [`symbols`]: the features;
+//! - [`hover`], [`completion`], [`navigation`], [`symbols`], [`quick_fixes`]: the features;
 //! - formatting is [`stlc_compiler::format`], shared with `stlc fmt`.
 
 pub mod analysis;
@@ -26,6 +26,7 @@ pub mod hover;
 pub mod index;
 pub mod jsonrpc;
 pub mod navigation;
+pub mod quick_fixes;
 pub mod server;
 pub mod symbols;
 pub mod transport;

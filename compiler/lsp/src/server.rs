@@ -17,21 +17,22 @@ use crossbeam_channel::RecvTimeoutError;
 
 use lsp_server::{Connection, ErrorCode, Message, Notification, ProtocolError, Request, Response};
 use lsp_types::{
-    CompletionItem, CompletionItemKind, CompletionOptions, CompletionResponse, CompletionTextEdit,
-    DocumentHighlight, DocumentHighlightKind, DocumentSymbol, DocumentSymbolResponse,
-    Documentation, GotoDefinitionResponse, Hover, HoverContents, HoverProviderCapability,
-    InsertTextFormat, Location, MarkupContent, MarkupKind, OneOf, Position, PositionEncodingKind,
-    PrepareRenameResponse, PublishDiagnosticsParams, Range, RenameOptions, SaveOptions,
-    ServerCapabilities, SymbolInformation, SymbolKind, TextDocumentContentChangeEvent,
-    TextDocumentSyncCapability, TextDocumentSyncKind, TextDocumentSyncOptions,
-    TextDocumentSyncSaveOptions, TextEdit, Uri, WorkspaceEdit,
+    CodeAction, CodeActionKind, CodeActionOptions, CodeActionOrCommand,
+    CodeActionProviderCapability, CompletionItem, CompletionItemKind, CompletionOptions,
+    CompletionResponse, CompletionTextEdit, DocumentHighlight, DocumentHighlightKind,
+    DocumentSymbol, DocumentSymbolResponse, Documentation, GotoDefinitionResponse, Hover,
+    HoverContents, HoverProviderCapability, InsertTextFormat, Location, MarkupContent, MarkupKind,
+    OneOf, Position, PositionEncodingKind, PrepareRenameResponse, PublishDiagnosticsParams, Range,
+    RenameOptions, SaveOptions, ServerCapabilities, SymbolInformation, SymbolKind,
+    TextDocumentContentChangeEvent, TextDocumentSyncCapability, TextDocumentSyncKind,
+    TextDocumentSyncOptions, TextDocumentSyncSaveOptions, TextEdit, Uri, WorkspaceEdit,
 };
 use serde_json::{json, Value};
 
 use super::completion::{self, ItemKind};
 use super::document::{Document, DocumentStore};
 use super::symbols::{self, Symbol};
-use super::{diagnostics, hover, navigation};
+use super::{diagnostics, hover, navigation, quick_fixes};
 
 /// How the session ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -95,6 +96,11 @@ pub fn capabilities() -> ServerCapabilities {
         document_formatting_provider: Some(OneOf::Left(true)),
         rename_provider: Some(OneOf::Right(RenameOptions {
             prepare_provider: Some(true),
+            work_done_progress_options: Default::default(),
+        })),
+        code_action_provider: Some(CodeActionProviderCapability::Options(CodeActionOptions {
+            code_action_kinds: Some(vec![CodeActionKind::QUICKFIX]),
+            resolve_provider: Some(false),
             work_done_progress_options: Default::default(),
         })),
         ..Default::default()
@@ -322,6 +328,7 @@ impl Server<'_> {
             "textDocument/formatting" => self.formatting(p),
             "textDocument/prepareRename" => self.prepare_rename(p),
             "textDocument/rename" => self.rename(p),
+            "textDocument/codeAction" => self.code_action(p),
             _ => return None,
         })
     }
@@ -652,6 +659,56 @@ impl Server<'_> {
             Some((span, _)) => to_value(PrepareRenameResponse::Range(doc.range(span))),
             None => Ok(Value::Null),
         }
+    }
+
+    /// The quick fixes ("did you mean") of the diagnostics under the range, each a
+    /// `WorkspaceEdit` that replaces the misspelt name.
+    // `Uri` caches its parse lazily; it is never mutated through the map's keys.
+    #[allow(clippy::mutable_key_type)]
+    fn code_action(&mut self, p: Value) -> Answer {
+        let p: lsp_types::CodeActionParams = params(p)?;
+        let wanted = p.context.only.as_ref().is_none_or(|only| {
+            only.iter()
+                .any(|k| CodeActionKind::QUICKFIX.as_str().starts_with(k.as_str()))
+        });
+        let related = self.caps.related_information;
+        let uri = p.text_document.uri;
+        let Some(doc) = self.docs.get_mut(&uri).filter(|_| wanted) else {
+            return to_value(Vec::<CodeActionOrCommand>::new());
+        };
+        doc.analysis();
+        let (start, end) = (doc.offset(p.range.start), doc.offset(p.range.end));
+        let diags = &doc_analysis(doc).check.diagnostics;
+        let actions: Vec<CodeActionOrCommand> =
+            quick_fixes::fixes(diags, &doc.text, start.min(end), start.max(end))
+                .into_iter()
+                .map(|f| {
+                    let d = diagnostics::to_lsp(
+                        &diags[f.diagnostic],
+                        &uri,
+                        &doc.text,
+                        &doc.index,
+                        related,
+                    );
+                    let mut changes = HashMap::new();
+                    changes.insert(
+                        uri.clone(),
+                        vec![TextEdit::new(doc.range(f.edit), f.replacement.clone())],
+                    );
+                    CodeActionOrCommand::CodeAction(CodeAction {
+                        title: f.title(),
+                        kind: Some(CodeActionKind::QUICKFIX),
+                        diagnostics: Some(vec![d]),
+                        edit: Some(WorkspaceEdit {
+                            changes: Some(changes),
+                            ..Default::default()
+                        }),
+                        is_preferred: Some(true),
+                        ..Default::default()
+                    })
+                })
+                .collect();
+        to_value(actions)
     }
 
     // `Uri` caches its parse lazily; it is never mutated through the map's keys.

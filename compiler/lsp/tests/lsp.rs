@@ -45,6 +45,8 @@ struct Client {
     server: Option<JoinHandle<Exit>>,
     next_id: i32,
     notifications: VecDeque<Notification>,
+    /// What the server advertised in its answer to `initialize`.
+    capabilities: Value,
 }
 
 impl Client {
@@ -56,6 +58,7 @@ impl Client {
             server: Some(handle),
             next_id: 0,
             notifications: VecDeque::new(),
+            capabilities: Value::Null,
         }
     }
 
@@ -69,6 +72,7 @@ impl Client {
         let result = r.result.unwrap();
         assert_eq!(result["capabilities"]["textDocumentSync"]["change"], 2);
         assert_eq!(result["capabilities"]["positionEncoding"], "utf-16");
+        c.capabilities = result["capabilities"].clone();
         c.notify("initialized", json!({}));
         c
     }
@@ -660,6 +664,69 @@ fn formatting_uses_the_shared_formatter() {
     assert_eq!(c.finish(), Exit::Clean);
 }
 
+/// Every quick fix offered over the whole of `text`, applied one at a time.
+fn quick_fixes(c: &mut Client, uri: &str, text: &str, offset: usize) -> Vec<(String, String)> {
+    let p = json!({
+        "textDocument": { "uri": uri },
+        "range": { "start": pos(text, offset), "end": pos(text, offset) },
+        "context": { "diagnostics": [], "only": ["quickfix"] }
+    });
+    let actions = c.result("textDocument/codeAction", p);
+    actions
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| {
+            assert_eq!(a["kind"], "quickfix");
+            assert_eq!(a["diagnostics"].as_array().unwrap().len(), 1);
+            let edits = a["edit"]["changes"][uri].as_array().unwrap();
+            (
+                a["title"].as_str().unwrap().to_string(),
+                apply_edits(text, edits),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn did_you_mean_diagnostics_have_quick_fixes() {
+    let mut c = Client::start(vscode_like());
+    assert_eq!(
+        c.capabilities["codeActionProvider"]["codeActionKinds"],
+        json!(["quickfix"])
+    );
+    let uri = "untitled:typos.task";
+    let text = "task t {\n  env panda_gym \"PandaReach-v3\"\n  signal d: scalar = norm(obs.achieved_goal - obs.desird_goal)\n  spec reach = eventually (d <= 0.2)\n  demos { source = expert, count = 5 }\n  reward { model = mlp[200, 200], range = 1.0 }\n  learn { algo = sacc, her = true, timesteps = 2e5, frontier = merge(meen) }\n}\n";
+    let diags = c.open(uri, text);
+    assert_eq!(diags.len(), 3, "{diags:?}");
+    let mut fixed = text.to_string();
+    for (typo, title) in [
+        ("desird_goal", "Replace `desird_goal` with `desired_goal`"),
+        ("sacc", "Replace `sacc` with `sac`"),
+        ("meen", "Replace `meen` with `mean`"),
+    ] {
+        let got = quick_fixes(&mut c, uri, text, text.find(typo).unwrap() + 1);
+        assert_eq!(got.len(), 1, "{typo}: {got:?}");
+        assert_eq!(got[0].0, title);
+        let replacement = title.rsplit('`').nth(1).unwrap();
+        assert_eq!(got[0].1, text.replacen(typo, replacement, 1));
+        fixed = fixed.replacen(typo, replacement, 1);
+    }
+    // Applied together, the file checks clean; away from a mistake there is nothing.
+    assert!(stlc_compiler::check_source(&fixed, None)
+        .diagnostics
+        .is_empty());
+    assert!(quick_fixes(&mut c, uri, text, 0).is_empty());
+    // A client that asks only for refactorings gets none.
+    let p = json!({
+        "textDocument": { "uri": uri },
+        "range": { "start": pos(text, text.find("sacc").unwrap()), "end": pos(text, text.find("sacc").unwrap()) },
+        "context": { "diagnostics": [], "only": ["refactor"] }
+    });
+    assert_eq!(c.result("textDocument/codeAction", p), json!([]));
+    assert_eq!(c.finish(), Exit::Clean);
+}
+
 #[test]
 fn protocol_errors_do_not_stop_the_server() {
     // Before `initialize`.
@@ -979,6 +1046,7 @@ fn diagnostics_are_capped_errors_first_with_a_note_on_the_rest() {
         })),
         next_id: 0,
         notifications: VecDeque::new(),
+        capabilities: Value::Null,
     };
     c.result(
         "initialize",

@@ -235,10 +235,8 @@ impl BlockChecker<'_> {
                     };
                     if let Some(env) = self.env {
                         if env.field(name).is_none() {
-                            let hint = suggest::did_you_mean(
-                                name,
-                                env.fields.iter().map(|f| f.name.as_str()),
-                            );
+                            let best =
+                                suggest::closest(name, env.fields.iter().map(|f| f.name.as_str()));
                             self.sink.push(
                                 Diagnostic::error(
                                     Code::UnknownField,
@@ -246,7 +244,7 @@ impl BlockChecker<'_> {
                                     format!("`{}` has no observation `{name}`", env.id),
                                 )
                                 .with_label("unknown observation")
-                                .with_hint_opt(hint),
+                                .with_suggestion(*span, name, best),
                             );
                         }
                     }

@@ -302,8 +302,8 @@ impl Scope<'_> {
         if self.mode == Mode::Spec {
             candidates.extend(self.specs.iter().map(|s| s.name.as_str()));
         }
-        if let Some(h) = suggest::did_you_mean(name, candidates) {
-            d = d.with_hint(h);
+        if let Some(best) = suggest::closest(name, candidates) {
+            d = d.with_suggestion(span, name, Some(best));
         } else if let Some(field) = self.env.and_then(|env| env.field(name)) {
             d = d.with_hint(format!(
                 "`{name}` is an observation of `{}`; declare it: `signal {name}: {} = obs.{name}`",
@@ -341,14 +341,14 @@ impl Scope<'_> {
         };
         let Some(idx) = env.fields.iter().position(|f| f.name == field.name) else {
             let names = env.fields.iter().map(|f| f.name.as_str());
-            let hint = suggest::did_you_mean(&field.name, names);
+            let best = suggest::closest(&field.name, names);
             let mut d = Diagnostic::error(
                 Code::UnknownField,
                 field.span,
                 format!("`{}` has no observation `{}`", env.id, field.name),
             )
             .with_label("unknown observation")
-            .with_hint_opt(hint);
+            .with_suggestion(field.span, &field.name, best);
             if field.name == "handle_qpos" && env.id == "Door" {
                 d = d.with_note("`handle_qpos` exists only with `use_latch = true`");
             } else {
@@ -552,19 +552,23 @@ impl Scope<'_> {
             "once",
             "historically",
         ];
-        let mut hint = suggest::did_you_mean(name, builtins::names());
-        if hint.is_none() && (name == "globally" || name == "finally") {
-            hint = Some(format!(
+        let best = suggest::closest(name, builtins::names());
+        let hint = if best.is_some() {
+            None
+        } else if name == "globally" || name == "finally" {
+            Some(format!(
                 "temporal operators are keywords: `{} (...)`",
                 if name == "globally" {
                     "always"
                 } else {
                     "eventually"
                 }
-            ));
-        } else if hint.is_none() && temporal.contains(&name) {
-            hint = Some("temporal operators are keywords".to_string());
-        }
+            ))
+        } else if temporal.contains(&name) {
+            Some("temporal operators are keywords".to_string())
+        } else {
+            None
+        };
         self.err(
             Diagnostic::error(
                 Code::UnknownFunction,
@@ -572,6 +576,7 @@ impl Scope<'_> {
                 format!("unknown function `{name}`"),
             )
             .with_label("not a function")
+            .with_suggestion(name_span, name, best)
             .with_hint_opt(hint)
             .with_note(format!("the functions are {}", builtins::names_text())),
         )

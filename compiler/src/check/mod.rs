@@ -460,7 +460,7 @@ impl<'a> TaskChecker<'a> {
     fn env(&mut self, e: &g::EnvDecl) -> Option<hir::Env> {
         let families = envs::families();
         let Some(family) = envs::family(&e.kind.name) else {
-            let hint = suggest::did_you_mean(&e.kind.name, families.iter().map(|f| f.kind));
+            let best = suggest::closest(&e.kind.name, families.iter().map(|f| f.kind));
             let list = families
                 .iter()
                 .map(|f| format!("`{}`", f.kind))
@@ -473,7 +473,7 @@ impl<'a> TaskChecker<'a> {
                     format!("unknown environment kind `{}`", e.kind.name),
                 )
                 .with_label("not an environment kind")
-                .with_hint_opt(hint)
+                .with_suggestion(e.kind.span, &e.kind.name, best)
                 .with_note(format!("the kinds are {list}")),
             );
             return None;
@@ -500,10 +500,11 @@ impl<'a> TaskChecker<'a> {
             return None;
         };
         if !family.ids.contains(&id.value.as_str()) {
-            let hint = suggest::did_you_mean(&id.value, family.ids.iter().copied());
+            let best = suggest::closest(&id.value, family.ids.iter().copied());
             let other = families
                 .iter()
                 .find(|f| f.ids.contains(&id.value.as_str()))
+                .filter(|_| best.is_none())
                 .map(|f| format!("`{}` is a `{}` environment", id.value, f.kind));
             self.sink.push(
                 Diagnostic::error(
@@ -512,7 +513,8 @@ impl<'a> TaskChecker<'a> {
                     format!("`{}` has no environment \"{}\"", family.kind, id.value),
                 )
                 .with_label("unknown id")
-                .with_hint_opt(hint.or(other))
+                .with_suggestion(id.span, &id.value, best)
+                .with_hint_opt(other)
                 .with_note(format!("the ids are {}", ids())),
             );
             return None;
@@ -569,11 +571,10 @@ impl<'a> TaskChecker<'a> {
         match Ty::parse(&ty.name.name) {
             Some(Ty::Time) | None => {
                 let known = ["scalar", "bool", "vec2", "vec3", "vec4", "vec6", "vec7"];
-                let hint = suggest::did_you_mean(&ty.name.name, known).or_else(|| {
-                    (ty.name.name == "time").then(|| {
-                        "times come from `first_time(...)` inside specs; a signal is `scalar`"
-                            .to_string()
-                    })
+                let best = suggest::closest(&ty.name.name, known);
+                let hint = (best.is_none() && ty.name.name == "time").then(|| {
+                    "times come from `first_time(...)` inside specs; a signal is `scalar`"
+                        .to_string()
                 });
                 self.sink.push(
                     Diagnostic::error(
@@ -582,6 +583,7 @@ impl<'a> TaskChecker<'a> {
                         format!("unknown signal type `{}`", ty.name.name),
                     )
                     .with_label("not a type")
+                    .with_suggestion(ty.name.span, &ty.name.name, best)
                     .with_hint_opt(hint)
                     .with_note("signal types are `scalar`, `bool` and `vecN` (1 <= N <= 64)"),
                 );
