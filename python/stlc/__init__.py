@@ -115,13 +115,17 @@ def update_frontier(
     )
 
 
+from .registration import register_when_gymnasium_is_imported  # noqa: E402
 from .task import Monitor, Task, compile, load  # noqa: E402  (task.py uses _columns above)
+
+# The Gymnasium ids `stlc/<task>` (gymnasium 1.x has no plugin entry points).
+register_when_gymnasium_is_imported()
 
 
 def __getattr__(name: str) -> object:
-    # `stlc.envs` and `stlc.wrappers` import gymnasium and the simulators: load them only
-    # when used, so `import stlc` stays light.
-    if name in ("envs", "wrappers"):
+    # `stlc.envs`, `stlc.wrappers` and `stlc.callbacks` import gymnasium, the simulators or
+    # SB3: load them only when used, so `import stlc` stays light.
+    if name in ("envs", "wrappers", "callbacks"):
         import importlib
 
         return importlib.import_module(f".{name}", __name__)

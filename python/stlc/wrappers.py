@@ -20,7 +20,7 @@ from typing import Any, Callable, Union
 import gymnasium as gym
 import numpy as np
 
-from . import _checks
+from . import _checks, pga
 from .envs import Shared, TaskEnv, field_dtype, field_shape, find_task_env, unshare
 
 __all__ = ["LearnedReward", "SignalRecorder", "Trajectory"]
@@ -65,9 +65,14 @@ class SignalRecorder(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructo
     """Records the episode's observation fields, feeds the task's online monitor at every
     step, and at the end of the episode (terminated or truncated) puts in `info`:
 
+    - `stl/<spec>`: each spec's robustness ρ(φ, τ, 0), a float (from the monitor after
+      `finish()`); −inf when the spec is violated without a finite margin (a
+      `first_time(...)` of an event that never happened); `stl/<spec>/normalized`: the
+      same normalised (`task.normalize`, in [−1, 1]); `stl_pga`: the episode's PGA of the
+      normalised values with the task's `learn.pga_lambda`. Flat floats, so
+      `Monitor(env, info_keywords=recorder.info_keywords)` writes them to its CSV;
+    - `stl_robustness`, `stl_normalized`: the same as dicts (spec name -> float);
     - `stl_signals`: the task's signals over the episode (name -> (T,) or (T, k) array);
-    - `stl_robustness`: each spec's robustness ρ(φ, τ, 0) (spec name -> float), from the
-      monitor after `finish()`; `stl_normalized`: the same, normalised (`task.normalize`);
     - `stl_fields`: the recorded observation fields (name -> array), `stl_length`: T.
 
     `fields`: which fields to record: None (the default) records the fields the signals
@@ -100,6 +105,14 @@ class SignalRecorder(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructo
         if self.task is None:
             raise ValueError("SignalRecorder needs the task (pass task=, or build the env from a stlc.Task)")
         self.read = list(self.task.fields_read)
+        specs = list(self.task.spec_names)
+        self.pga_lambda = float(self.task.learn.pga_lambda)
+        #: The float keys of the last step's info, for `Monitor(info_keywords=...)`.
+        self.info_keywords: tuple[str, ...] = (
+            *(f"stl/{s}" for s in specs),
+            *(f"stl/{s}/normalized" for s in specs),
+            "stl_pga",
+        )
         schema = [f.name for f in self.task_env.env_spec.fields]
         if fields is None:
             inputs = _field_names(getattr(getattr(self.task, "reward", None), "inputs", ()) or ())
@@ -199,9 +212,14 @@ class SignalRecorder(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructo
             raw = np.array([float(verdicts[s][0]) for s in names])
         else:
             raw = np.asarray(self.task.robustness(signals), dtype=np.float64)
+        normalized = np.asarray(self.task.normalize(raw), dtype=np.float64).tolist()
+        for s, r, v in zip(names, raw.tolist(), normalized):
+            info[f"stl/{s}"] = float(r)
+            info[f"stl/{s}/normalized"] = float(v)
+        info["stl_pga"] = pga(normalized, self.pga_lambda)
         info["stl_signals"] = signals
         info["stl_robustness"] = dict(zip(names, raw.tolist()))
-        info["stl_normalized"] = dict(zip(names, np.asarray(self.task.normalize(raw)).tolist()))
+        info["stl_normalized"] = dict(zip(names, normalized))
         info["stl_fields"] = fields
         info["stl_length"] = self.buffers.n
         # The arrays now belong to info; the next episode records into new ones.

@@ -145,6 +145,43 @@ def test_recorder_episodes_are_independent(lake: Any) -> None:
     np.testing.assert_array_equal(first["stl_signals"]["goal_dist"], kept)
 
 
+def test_recorder_info_is_flat_floats_a_monitor_csv_holds(lake: Any, tmp_path: Path) -> None:
+    import csv
+
+    from stable_baselines3.common.monitor import Monitor
+
+    recorder = SignalRecorder(stlc.envs.make(lake), lake)
+    assert recorder.info_keywords == (
+        "stl/reach",
+        "stl/safe",
+        "stl/quick",
+        "stl/reach/normalized",
+        "stl/safe/normalized",
+        "stl/quick/normalized",
+        "stl_pga",
+    )
+    env = Monitor(recorder, str(tmp_path / "lake"), info_keywords=recorder.info_keywords)
+    done = episode(env, PATH_4X4)[-1][-1]
+    hole = episode(env, [RIGHT, DOWN])[-1][-1]  # into the hole at (1, 1): never at the goal
+    for info in (done, hole):
+        for key in recorder.info_keywords:
+            assert type(info[key]) is float, key
+        assert [info[f"stl/{s}"] for s in lake.spec_names] == list(info["stl_robustness"].values())
+        values = [info[f"stl/{s}/normalized"] for s in lake.spec_names]
+        assert info["stl_pga"] == pytest.approx(stlc.pga(values, lake.learn.pga_lambda))
+    assert done["stl/reach"] == pytest.approx(0.5) and done["stl/quick"] == pytest.approx(6.0)
+    # `quick` = G(first_time(goal) <= 12): the goal never reached, first_time is +inf.
+    assert hole["stl/quick"] == -np.inf and hole["stl/safe"] == pytest.approx(-0.5)
+    env.close()
+    lines = (tmp_path / "lake.monitor.csv").read_text().splitlines()
+    assert lines[0].startswith("#")  # Monitor's header: {"t_start": ..., "env_id": ...}
+    rows = list(csv.DictReader(lines[1:]))
+    assert len(rows) == 2
+    for key in recorder.info_keywords:
+        # Written as numbers ("-inf" included) that read back as the same floats.
+        assert [float(r[key]) for r in rows] == [done[key], hole[key]], key
+
+
 def test_recorder_buffers_grow(lake: Any) -> None:
     env = SignalRecorder(stlc.envs.make(lake), lake, fields="all")
     env.buffers.capacity = 2  # fewer samples than the episode has
