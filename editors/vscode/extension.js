@@ -1,23 +1,30 @@
 // The VS Code client of `stlc lsp`: starts the language server over stdio for
-// `.task` files. Plain JavaScript, so there is no build step: `npm install` then
-// `npx @vscode/vsce package` (or copy the folder into ~/.vscode/extensions). See
+// `.task` files. Plain JavaScript, so there is no build step: `npm ci` then
+// `npm run package` builds the .vsix (or copy the folder into ~/.vscode/extensions). See
 // docs/editors.md.
 "use strict";
 
 const vscode = require("vscode");
+const fs = require("fs");
 const { LanguageClient, TransportKind } = require("vscode-languageclient/node");
+const { serverCommand } = require("./server-path");
 
 /** @type {LanguageClient | undefined} */
 let client;
 
-function resolvePath(p) {
-  const folder = vscode.workspace.workspaceFolders?.[0]?.uri.fsPath ?? "";
-  return p.replace("${workspaceFolder}", folder);
+function isExecutable(p) {
+  try {
+    fs.accessSync(p, fs.constants.X_OK);
+    return fs.statSync(p).isFile();
+  } catch {
+    return false;
+  }
 }
 
 function makeClient() {
   const config = vscode.workspace.getConfiguration("stlc");
-  const command = resolvePath(config.get("server.path", "stlc"));
+  const folders = (vscode.workspace.workspaceFolders ?? []).map((f) => f.uri.fsPath);
+  const command = serverCommand(config.get("server.path", ""), folders, isExecutable);
   const env = { ...process.env, ...config.get("server.extraEnv", {}) };
   // TransportKind.stdio makes the client append `--stdio`; `stlc lsp` accepts it.
   const run = { command, args: ["lsp"], transport: TransportKind.stdio, options: { env } };

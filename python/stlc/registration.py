@@ -113,6 +113,8 @@ class _RegisterAfterGymnasium(importlib.abc.MetaPathFinder):
 def register_when_gymnasium_is_imported() -> None:
     """`register_envs()` now if gymnasium is imported, else right after it is."""
     if "gymnasium" in sys.modules:
-        register_envs()
+        # None: blocked (a `sys.modules[name] = None`), nothing to register with.
+        if sys.modules["gymnasium"] is not None:
+            register_envs()
     elif not any(isinstance(f, _RegisterAfterGymnasium) for f in sys.meta_path):
         sys.meta_path.insert(0, _RegisterAfterGymnasium())

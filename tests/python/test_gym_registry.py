@@ -104,3 +104,11 @@ def test_register_envs_is_idempotent() -> None:
     stlc.registration.register_envs()
     assert stlc.registration.register_envs() == []
     assert stlc.registration.named_tasks()["door"] == (ROOT / "tasks" / "door.task").resolve()
+
+
+def test_a_goal_task_keeps_compute_reward() -> None:
+    env = gym.make("stlc/panda_reach")
+    obs, _ = env.reset(seed=0)
+    r = env.unwrapped.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})  # type: ignore[attr-defined]
+    assert float(r) in (-1.0, 0.0)
+    env.close()

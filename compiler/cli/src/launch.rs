@@ -17,9 +17,10 @@ use crate::console::errln;
 pub const EXIT_USAGE: u8 = 2;
 
 /// How to install what is missing.
-const FIX: &str = "`make quickstart` builds stlc and installs it with its Python module \
-                   into .venv (run .venv/bin/stlc); or set STLC_PYTHON to a Python that \
-                   has the stlc module";
+const FIX: &str = "`pip install './python[learn]'` (from a checkout) installs the stlc \
+                   Python package with its learning extra and this command into the \
+                   active virtualenv; `make quickstart` does it into .venv (run \
+                   .venv/bin/stlc); or set STLC_PYTHON to a Python that has the stlc module";
 
 /// Run by the interpreter before handing over: exit 3 when `stlc` cannot be imported,
 /// 4 when it has no `stlc.learn` entry point, with the reason on stderr.

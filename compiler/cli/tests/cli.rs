@@ -495,7 +495,7 @@ fn run_without_an_interpreter_says_what_was_tried() {
         assert_eq!(out.status.code(), Some(2));
         let err = text(&out.stderr);
         assert!(err.contains("`/nonexistent` (from STLC_PYTHON)"), "{err}");
-        assert!(err.contains("make quickstart"), "{err}");
+        assert!(err.contains("pip install './python[learn]'"), "{err}");
     }
     // A missing task file is a usage error, before any interpreter is looked for.
     let out = stlc_with(&["run", "no/such.task"], &[("STLC_PYTHON", "/nonexistent")]);
@@ -625,6 +625,6 @@ fn run_with_a_python_that_lacks_stlc_says_so() {
         err.contains("cannot import the stlc module: ModuleNotFoundError"),
         "{err}"
     );
-    assert!(err.contains("make quickstart"), "{err}");
+    assert!(err.contains("pip install './python[learn]'"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }

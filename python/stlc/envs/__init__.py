@@ -241,8 +241,16 @@ def make(task: TaskOrSpec, seed: int | None = None, render: bool = False) -> Tas
     environment at construction (pass `seed=` to `reset` too, as usual); `render=True`
     builds it with `render_mode="rgb_array"` (off-screen, no display needed)."""
     spec, t = _spec_and_task(task)
-    a = adapter(spec)
-    return TaskEnv(a.build(seed=seed, render=render), a, t)
+    try:
+        a = adapter(spec)
+        return TaskEnv(a.build(seed=seed, render=render), a, t)
+    except ModuleNotFoundError as e:
+        from .._extras import install_hint
+
+        raise ModuleNotFoundError(
+            f"`{spec.kind}` environments need the Python module `{e.name}`; {install_hint(e.name)}",
+            name=e.name,
+        ) from e
 
 
 class Shared:

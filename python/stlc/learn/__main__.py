@@ -248,11 +248,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(getattr(e, "rendered", str(e)), file=sys.stderr)
         return 1
     except ModuleNotFoundError as e:
-        print(
-            f"error: the environment needs the Python package `{e.name}` ({e}); "
-            "`make quickstart` installs it",
-            file=sys.stderr,
-        )
+        from .._extras import install_hint
+
+        print(f"error: this needs the Python module `{e.name}`; {install_hint(e.name)}", file=sys.stderr)
         return 2
     except RuntimeError as e:  # demonstrations that cannot be made (generate_demos)
         print(f"error: {e}", file=sys.stderr)
