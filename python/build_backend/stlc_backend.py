@@ -19,8 +19,9 @@ import subprocess
 import sys
 import tempfile
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import maturin
 from maturin import *  # noqa: F403  (every hook maturin has, e.g. prepare_metadata_for_build_wheel)
@@ -33,7 +34,16 @@ EXE = "stlc.exe" if sys.platform == "win32" else "stlc"
 def _cli() -> Path:
     """The release `stlc` binary, built (or found up to date) by cargo."""
     cargo = os.environ.get("CARGO", "cargo")
-    cmd = [cargo, "build", "--release", "--locked", "-p", "stlc-cli", "--manifest-path", str(ROOT / "Cargo.toml")]
+    cmd = [
+        cargo,
+        "build",
+        "--release",
+        "--locked",
+        "-p",
+        "stlc-cli",
+        "--manifest-path",
+        str(ROOT / "Cargo.toml"),
+    ]
     print("Running `{}`".format(" ".join(cmd)), file=sys.stderr)
     # cargo's progress goes to stderr: stdout is maturin's channel back to the frontend.
     subprocess.run(cmd, check=True, stdout=sys.stderr)
@@ -92,7 +102,9 @@ def build_wheel(
     config_settings: Mapping[str, Any] | None = None,
     metadata_directory: str | None = None,
 ) -> str:
-    return _with_cli(wheel_directory, maturin.build_wheel(wheel_directory, config_settings, metadata_directory))
+    return _with_cli(
+        wheel_directory, maturin.build_wheel(wheel_directory, config_settings, metadata_directory)
+    )
 
 
 def build_editable(
@@ -100,4 +112,6 @@ def build_editable(
     config_settings: Mapping[str, Any] | None = None,
     metadata_directory: str | None = None,
 ) -> str:
-    return _with_cli(wheel_directory, maturin.build_editable(wheel_directory, config_settings, metadata_directory))
+    return _with_cli(
+        wheel_directory, maturin.build_editable(wheel_directory, config_settings, metadata_directory)
+    )

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 # Top-level module -> the extra that installs it (python/pyproject.toml).
 EXTRA_OF = {
-    **dict.fromkeys(("gymnasium", "mujoco", "panda_gym", "pybullet", "numba", "scipy", "cv2", "h5py"), "envs"),
+    **dict.fromkeys(
+        ("gymnasium", "mujoco", "panda_gym", "pybullet", "numba", "scipy", "cv2", "h5py"), "envs"
+    ),
     **dict.fromkeys(
         ("torch", "stable_baselines3", "sb3_contrib", "gpytorch", "linear_operator", "tensorboard"), "learn"
     ),
@@ -23,4 +25,6 @@ def install_hint(module: str | None) -> str:
     extra = EXTRA_OF.get(top)
     if extra is None:
         return "install the pinned environment with `pip install -r python/requirements.txt`"
-    return f"install it with `pip install 'stlc[{extra}]'` (from a checkout: `pip install './python[{extra}]'`)"
+    return (
+        f"install it with `pip install 'stlc[{extra}]'` (from a checkout: `pip install './python[{extra}]'`)"
+    )

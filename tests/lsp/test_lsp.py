@@ -245,3 +245,30 @@ async def test_unknown_method_is_an_error_not_a_crash(client: LanguageClient):
     uri = open_file(client, path)
     diags = await diagnostics_for(client, uri, lambda d: len(d) > 0)
     assert diags[0].code == "E0024"
+
+
+async def test_did_you_mean_quick_fix_edits_the_name(client: LanguageClient):
+    path = FIXTURES / "18_unknown_obs_field.task"
+    text = path.read_text()
+    uri = open_file(client, path)
+    diags = await diagnostics_for(client, uri, lambda d: len(d) > 0)
+    diag = next(d for d in diags if d.code == "E0023")
+    actions = await client.text_document_code_action_async(
+        types.CodeActionParams(
+            text_document=types.TextDocumentIdentifier(uri=uri),
+            range=diag.range,
+            context=types.CodeActionContext(diagnostics=[diag]),
+        )
+    )
+    assert actions is not None and len(actions) == 1
+    action = actions[0]
+    assert isinstance(action, types.CodeAction)
+    assert action.kind == types.CodeActionKind.QuickFix
+    assert action.title == "Replace `hinge_qpoz` with `hinge_qpos`"
+    assert action.edit is not None and action.edit.changes is not None
+    (edit,) = action.edit.changes[uri]
+    lines = text.splitlines(keepends=True)
+    assert edit.range.start.line == edit.range.end.line
+    line = lines[edit.range.start.line]
+    assert line[edit.range.start.character : edit.range.end.character] == "hinge_qpoz"
+    assert edit.new_text == "hinge_qpos"

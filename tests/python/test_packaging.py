@@ -16,8 +16,9 @@ import re
 import subprocess
 import sys
 import sysconfig
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[2]
 PYTHON_DIR = ROOT / "python"
@@ -74,14 +75,38 @@ def test_wheel_in_a_fresh_venv_gives_the_command_and_the_module(tmp_path: Path) 
     env.pop("STLC_PYTHON", None)
     wheels = tmp_path / "wheels"
     run(
-        [sys.executable, "-m", "pip", "wheel", "--no-build-isolation", "--no-deps", "-q", "-w", str(wheels), str(PYTHON_DIR)],
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-build-isolation",
+            "--no-deps",
+            "-q",
+            "-w",
+            str(wheels),
+            str(PYTHON_DIR),
+        ],
         env=env,
     )
     (wheel,) = wheels.glob("stlc-*.whl")
     venv = tmp_path / "venv"
     run([sys.executable, "-m", "venv", "--without-pip", str(venv)])
     py = venv / "bin" / "python"
-    run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q", "--no-deps", "--no-index", str(wheel)])
+    run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(py),
+            "install",
+            "-q",
+            "--no-deps",
+            "--no-index",
+            str(wheel),
+        ]
+    )
     # The dependencies come from this interpreter's site-packages, after the venv's own.
     site = run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).stdout.strip()
     (Path(site) / "borrowed.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
@@ -109,7 +134,10 @@ def test_wheel_in_a_fresh_venv_gives_the_command_and_the_module(tmp_path: Path) 
     # `stlc demos` hands over to the venv's python3, next to the command.
     out = tmp_path / "lake_demos.npz"
     task = Path(site) / "stlc" / "tasks" / "frozenlake4x4.task"
-    run([str(stlc), "demos", str(task), "--count", "2", "--successful", "1", "--out", str(out), "--quiet"], env=clean)
+    run(
+        [str(stlc), "demos", str(task), "--count", "2", "--successful", "1", "--out", str(out), "--quiet"],
+        env=clean,
+    )
     assert out.is_file() and out.with_suffix(".json").is_file()
 
 
@@ -120,7 +148,8 @@ def missing_module_message(blocked: list[str], tmp_path: Path) -> tuple[int, str
         "import sys\n"
         f"for m in {blocked!r}: sys.modules[m] = None\n"
         "from stlc.learn.__main__ import main\n"
-        f"sys.exit(main(['run', {str(ROOT / 'tasks' / 'frozenlake4x4.task')!r}, '--out', {str(tmp_path / 'out')!r}]))"
+        f"task, out = {str(ROOT / 'tasks' / 'frozenlake4x4.task')!r}, {str(tmp_path / 'out')!r}\n"
+        "sys.exit(main(['run', task, '--out', out]))"
     )
     env = {**os.environ, "PYTHONPATH": str(PYTHON_DIR)}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
