@@ -166,14 +166,17 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
     assert p.returncode == 0, p.stderr
     rows = read_curve(out)
-    assert [int(r["timesteps"]) for r in rows] == [400, 800, 1200]
+    # The untrained policy first, then every 400 steps.
+    assert [int(r["timesteps"]) for r in rows] == [0, 400, 800, 1200]
     assert all(int(r["episodes"]) == 4 for r in rows)
     assert all(0.0 <= float(r["success_rate"]) <= 1.0 for r in rows)
     walls = [float(r["wall_s"]) for r in rows]
     assert walls == sorted(walls) and walls[0] > 0
     s = json.loads((out / "summary.json").read_text())
     assert s["backend"] == "sbx" and s["demo_buffer"] == "symmetric"
-    assert [int(r["timesteps"]) for r in s["curve"]] == [400, 800, 1200]
+    assert [int(r["timesteps"]) for r in s["curve"]] == [0, 400, 800, 1200]
+    for r in rows:
+        assert 0.0 <= float(r["holds_reach"]) <= 1.0 and -1.0 <= float(r["robustness_reach"]) <= 1.0
     report = (out / "report.md").read_text()
     assert "plots/curve.png" in report and (out / "plots/curve.png").stat().st_size > 1000
     assert "| 800 |" in report
@@ -196,5 +199,5 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
         timeout=900,
     )
     assert r.returncode == 0, r.stderr
-    assert [int(r["timesteps"]) for r in read_curve(out)] == [400, 800, 1200, 1600]
+    assert [int(r["timesteps"]) for r in read_curve(out)] == [0, 400, 800, 1200, 1600]
     assert json.loads((out / "summary.json").read_text())["timesteps"] == 1800

@@ -156,6 +156,12 @@ def test_one_short_cycle_end_to_end(tmp_path: Path, task: str) -> None:
     # The replay buffer and its tape are committed with the cycle they belong to.
     assert (out / "cycles" / "cycle_001" / "replay.pkl").is_file()
     assert (out / "cycles" / "cycle_001" / "tape.npz").is_file()
+    # 300 steps do not open the door or place the cube: the report says why, per spec.
+    failures = s["evaluation"]["failures"]
+    assert failures and failures[0]["episode"] == "seed 17, episode 1"
+    assert all(not e["holds"] for e in failures[0]["explanations"])
+    report = (out / "report.md").read_text()
+    assert "## Why evaluation episodes failed" in report and "violated" in report
 
 
 def test_kill_9_then_resume(tmp_path: Path) -> None:

@@ -637,7 +637,7 @@ mod tests {
             "{l:?}"
         );
         let l = labels(&format!("{head}  learn {{ algo = |\n}}"));
-        assert_eq!(l, vec!["tqc", "sac", "a2c", "ppo"]);
+        assert_eq!(l, vec!["tqc", "sac", "a2c", "ppo", "bc", "gail", "airl"]);
         let l = labels(&format!("{head}  |\n}}"));
         assert!(l.contains(&"spec".to_string()), "{l:?}");
         let l = labels("task t {\n  env |\n}");

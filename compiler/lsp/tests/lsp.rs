@@ -503,7 +503,7 @@ fn completion() {
     let text = TASK.replace("algo = sac", "algo = ");
     c.open(uri, &text);
     let l = labels(&mut c, uri, &text, text.find("algo = ").unwrap() + 7);
-    assert_eq!(l, ["tqc", "sac", "a2c", "ppo"]);
+    assert_eq!(l, ["tqc", "sac", "a2c", "ppo", "bc", "gail", "airl"]);
     // Env kinds, declaration keywords.
     let text = "task t {\n  env \n}\n";
     c.open(uri, text);

@@ -207,7 +207,7 @@ def run(
         if off_policy and lc.demo_buffer == "prefill":
             n = prefill(agent.replay_buffer, tape, training.episode_transitions(task, agent, venv, demos))
             log(f"replay buffer prefilled with {n} demonstration transitions")
-    curve = learning_curve.Curve.resume(rd.root / "curve.csv", int(agent.num_timesteps))
+    curve = learning_curve.Curve.resume(rd.root / "curve.csv", task.spec_names, int(agent.num_timesteps))
     curve.save()
     curve_envs: dict[int, Any] = {}
     if resume:

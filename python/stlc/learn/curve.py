@@ -1,5 +1,7 @@
 """The learning curve of a run (`learn.curve_every`): the deterministic policy's success
-rate and spec satisfaction on the task's evaluation seeds, every `curve_every` env steps,
+rate, spec satisfaction and each spec's rate of holding and mean normalised robustness
+(`holds_<spec>`, `robustness_<spec>`) on the task's evaluation seeds, first for the
+untrained policy and then every `curve_every` env steps,
 against env steps and wall seconds.
 
 Each point replays the same episodes (episode j of seed s: the env built with seed s, its
@@ -22,29 +24,37 @@ __all__ = ["Curve", "curve_callback", "plot"]
 COLUMNS = ("timesteps", "wall_s", "success_rate", "spec_satisfaction", "episodes", "eval_s")
 
 
+def columns_for(specs: Sequence[str]) -> list[str]:
+    """curve.csv's columns: the shared ones, then each spec's rate of holding and mean
+    normalised robustness."""
+    return [*COLUMNS, *(f"holds_{s}" for s in specs), *(f"robustness_{s}" for s in specs)]
+
+
 class Curve:
     """The points of one run, in `path` (curve.csv)."""
 
-    def __init__(self, path: Path, rows: Sequence[dict[str, Any]] = ()) -> None:
+    def __init__(self, path: Path, specs: Sequence[str], rows: Sequence[dict[str, Any]] = ()) -> None:
         self.path = path
+        self.columns = columns_for(specs)
         self.rows: list[dict[str, Any]] = list(rows)
 
     @classmethod
-    def resume(cls, path: Path, timesteps: int) -> Curve:
+    def resume(cls, path: Path, specs: Sequence[str], timesteps: int) -> Curve:
         """The points of `path` taken up to `timesteps` (those after it belong to training
         that the checkpoint lost)."""
         rows: list[dict[str, Any]] = []
+        columns = columns_for(specs)
         if path.is_file():
             try:
                 with path.open(newline="") as f:
                     for r in csv.DictReader(f):
-                        row: dict[str, Any] = {k: float(r[k]) for k in COLUMNS}
+                        row: dict[str, Any] = {k: float(r[k]) for k in columns}
                         row["timesteps"], row["episodes"] = int(row["timesteps"]), int(row["episodes"])
                         if row["timesteps"] <= timesteps:
                             rows.append(row)
             except (ValueError, KeyError, csv.Error):
                 rows = []  # a damaged curve is rebuilt from here on, never fatal
-        return cls(path, rows)
+        return cls(path, specs, rows)
 
     def add(self, row: dict[str, Any]) -> None:
         self.rows.append(row)
@@ -54,7 +64,7 @@ class Curve:
         from .episode import write_atomic
 
         buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=list(COLUMNS), extrasaction="ignore")
+        w = csv.DictWriter(buf, fieldnames=self.columns, extrasaction="ignore")
         w.writeheader()
         for r in self.rows:
             w.writerow(r)
@@ -79,30 +89,42 @@ def curve_callback(
     every = int(task.learn.curve_every)
     lc = task.learn
 
+    def point(n: int, logger: Any) -> None:
+        w = wall()
+        t0 = time.time()
+        ev = evaluate(task, policy(), lc.eval_seeds, lc.curve_episodes, envs=envs, explain=False)
+        row = {
+            "timesteps": n,
+            "wall_s": round(w, 1),
+            "success_rate": ev["success_rate"],
+            "spec_satisfaction": ev["spec_satisfaction"],
+            "episodes": ev["episodes"],
+            "eval_s": round(time.time() - t0, 1),
+            **{f"holds_{s}": v for s, v in ev["spec_holds"].items()},
+            **{f"robustness_{s}": v for s, v in ev["mean_robustness"].items()},
+        }
+        curve.add(row)
+        for k in ("success_rate", "spec_satisfaction"):
+            logger.record(f"eval/{k}", row[k])
+        if log is not None:
+            each = ", ".join(f"{k} {100 * v:.0f}%" for k, v in ev["spec_holds"].items())
+            log(
+                f"  step {n}: success {100 * row['success_rate']:.0f}%  specs hold "
+                f"{100 * row['spec_satisfaction']:.0f}% ({each})  "
+                f"({row['episodes']} episodes, wall {w:.0f}s)"
+            )
+
     class Points(BaseCallback):  # type: ignore[misc]
+        def _on_training_start(self) -> None:
+            # The untrained policy is the curve's first point.
+            if not curve.rows and int(self.model.num_timesteps) == 0:
+                point(0, self.logger)
+
         def _on_step(self) -> bool:
             n = int(self.model.num_timesteps)
             last = int(curve.rows[-1]["timesteps"]) if curve.rows else 0
             if n // every > last // every:
-                w = wall()
-                t0 = time.time()
-                ev = evaluate(task, policy(), lc.eval_seeds, lc.curve_episodes, envs=envs)
-                row = {
-                    "timesteps": n,
-                    "wall_s": round(w, 1),
-                    "success_rate": ev["success_rate"],
-                    "spec_satisfaction": ev["spec_satisfaction"],
-                    "episodes": ev["episodes"],
-                    "eval_s": round(time.time() - t0, 1),
-                }
-                curve.add(row)
-                for k in ("success_rate", "spec_satisfaction"):
-                    self.logger.record(f"eval/{k}", row[k])
-                if log is not None:
-                    log(
-                        f"  step {n}: success {100 * row['success_rate']:.0f}%  specs hold "
-                        f"{100 * row['spec_satisfaction']:.0f}%  ({row['episodes']} episodes, wall {w:.0f}s)"
-                    )
+                point(n, self.logger)
             return True
 
     return Points()

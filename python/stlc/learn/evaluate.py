@@ -29,7 +29,12 @@ def env_seed(s: int) -> int:
 
 
 def evaluate(
-    task: Any, policy: Any, seeds: Sequence[int], episodes: int, envs: dict[int, Any] | None = None
+    task: Any,
+    policy: Any,
+    seeds: Sequence[int],
+    episodes: int,
+    envs: dict[int, Any] | None = None,
+    explain: bool = True,
 ) -> dict[str, Any]:
     """Success and spec satisfaction of `policy` (obs -> action). For each seed s the env
     is built with `env_seed(s)` and the first reset is seeded with it; the later resets
@@ -59,7 +64,13 @@ def evaluate(
         )
         all_eps += eps
     sc = score(task, all_eps)
+    from .explain import failure_records
+
+    labels = [f"seed {s}, episode {j + 1}" for s in seeds for j in range(episodes)]
     return {
+        # The first failed episodes, with the sub-formula and sample that decided each
+        # violated spec (report.md turns them into sentences).
+        "failures": failure_records(task, all_eps, labels, limit=5) if explain else [],
         "success_rate": float(sc.success.mean()),
         "spec_satisfaction": float(sc.satisfied.mean()),
         "episodes": len(all_eps),
