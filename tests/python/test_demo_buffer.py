@@ -181,7 +181,7 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
     assert "plots/curve.png" in report and (out / "plots/curve.png").stat().st_size > 1000
     assert "| 800 |" in report
 
-    r = subprocess.run(
+    resumed = subprocess.run(
         [
             str(STLC),
             "run",
@@ -198,6 +198,6 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
         env=env,
         timeout=900,
     )
-    assert r.returncode == 0, r.stderr
+    assert resumed.returncode == 0, resumed.stderr
     assert [int(r["timesteps"]) for r in read_curve(out)] == [0, 400, 800, 1200, 1600]
     assert json.loads((out / "summary.json").read_text())["timesteps"] == 1800
