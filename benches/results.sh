@@ -9,8 +9,10 @@
 #   panda_reach       stlc run tasks/panda_reach.task --set learn.timesteps=10000    ~5 min
 #   door_short        Door, 2 cycles x 2 000 steps, 5 evaluation episodes            ~10 min
 #   pick_place_short  Pick-and-Place, 2 cycles x 2 000 steps, 10 evaluation episodes ~5 min
-#   door_full         the paper's 5e6 steps / 25 cycles                               ~1.5-2 days (TQC at 30-50 steps/s)
-#   pick_place_full   the paper's 1e7 steps                                           ~3-4 days
+#   door              stlc run tasks/door.task (200k steps, SBX TQC, symmetric demos)  ~2-2.5 h
+#   pick_place        stlc run tasks/pick_place.task (300k steps, SBX TQC + HER)       ~2.5 h (not yet run)
+#   door_full         the paper's table, tasks/door_paper.task (5e6 steps / 25 cycles) ~1.5-2 days (TQC at 30-40 steps/s)
+#   pick_place_full   the paper's table, tasks/pick_place_paper.task (1e7 steps)       ~3-4 days (more: [512]x3, batch 2048)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STLC=.venv/bin/stlc
@@ -20,6 +22,7 @@ run() {
   "$STLC" run "$@" --out "runs/results/$row" --no-progress
   mkdir -p "docs/results/$row"
   cp runs/results/$row/plots/*.png runs/results/$row/metrics.csv runs/results/$row/summary.json "docs/results/$row/"
+  if [ -f "runs/results/$row/curve.csv" ]; then cp "runs/results/$row/curve.csv" "docs/results/$row/"; fi
 }
 row() {
   case $1 in
@@ -30,8 +33,10 @@ row() {
       --set learn.candidate_size=5 --set learn.eval_seeds=[17] --set learn.eval_episodes=5 ;;
     pick_place_short) run pick_place_short tasks/pick_place.task --set learn.timesteps=4000 \
       --set learn.cycles=2 --set learn.eval_seeds=[107,3188] --set learn.eval_episodes=5 ;;
-    door_full) run door_full tasks/door.task ;;
-    pick_place_full) run pick_place_full tasks/pick_place.task ;;
+    door) run door tasks/door.task ;;
+    pick_place) run pick_place tasks/pick_place.task ;;
+    door_full) run door_full tasks/door_paper.task ;;
+    pick_place_full) run pick_place_full tasks/pick_place_paper.task ;;
     *) echo "unknown row $1" >&2; exit 2 ;;
   esac
 }

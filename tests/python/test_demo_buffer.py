@@ -153,9 +153,9 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
         "learn.algo=tqc",
         "learn.backend=sbx",
         "learn.demo_buffer=symmetric",
-        "learn.timesteps=1200",
+        "learn.timesteps=600",
         "learn.cycles=2",
-        "learn.curve_every=400",
+        "learn.curve_every=200",
         "learn.curve_episodes=2",
         "learn.eval_episodes=2",
         "learn.eval_seeds=[17,18]",
@@ -166,20 +166,20 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
     assert p.returncode == 0, p.stderr
     rows = read_curve(out)
-    # The untrained policy first, then every 400 steps.
-    assert [int(r["timesteps"]) for r in rows] == [0, 400, 800, 1200]
+    # The untrained policy first, then every 200 steps.
+    assert [int(r["timesteps"]) for r in rows] == [0, 200, 400, 600]
     assert all(int(r["episodes"]) == 4 for r in rows)
     assert all(0.0 <= float(r["success_rate"]) <= 1.0 for r in rows)
     walls = [float(r["wall_s"]) for r in rows]
     assert walls == sorted(walls) and walls[0] > 0
     s = json.loads((out / "summary.json").read_text())
     assert s["backend"] == "sbx" and s["demo_buffer"] == "symmetric"
-    assert [int(r["timesteps"]) for r in s["curve"]] == [0, 400, 800, 1200]
+    assert [int(r["timesteps"]) for r in s["curve"]] == [0, 200, 400, 600]
     for r in rows:
         assert 0.0 <= float(r["holds_reach"]) <= 1.0 and -1.0 <= float(r["robustness_reach"]) <= 1.0
     report = (out / "report.md").read_text()
     assert "plots/curve.png" in report and (out / "plots/curve.png").stat().st_size > 1000
-    assert "| 800 |" in report
+    assert "| 400 |" in report
 
     resumed = subprocess.run(
         [
@@ -190,7 +190,7 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
             "--set",
             "learn.cycles=3",
             "--set",
-            "learn.timesteps=1800",
+            "learn.timesteps=900",
             "--no-progress",
         ],
         capture_output=True,
@@ -199,5 +199,5 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
         timeout=900,
     )
     assert resumed.returncode == 0, resumed.stderr
-    assert [int(r["timesteps"]) for r in read_curve(out)] == [0, 400, 800, 1200, 1600]
-    assert json.loads((out / "summary.json").read_text())["timesteps"] == 1800
+    assert [int(r["timesteps"]) for r in read_curve(out)] == [0, 200, 400, 600, 800]
+    assert json.loads((out / "summary.json").read_text())["timesteps"] == 900

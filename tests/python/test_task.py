@@ -26,9 +26,16 @@ def test_load_and_typed_settings() -> None:
     assert t.env.action_kind == "box" and t.env.action_size == 7
     assert t.env.field("hinge_qpos").type == "scalar"
     assert t.env.field("robot0_proprio_state").source_key == "robot0_proprio-state"
-    assert t.learn.algo == "tqc" and t.learn.timesteps == 5_000_000 and t.learn.gamma == 0.97
-    assert t.learn.frontier == "merge(mean)" and t.learn.frontier_size == 20
+    # The budget-sized Door (2.5 h on two cores) and the paper's table.
+    assert t.learn.algo == "tqc" and t.learn.timesteps == 200_000 and t.learn.gamma == 0.99
+    assert t.learn.backend == "sbx" and t.learn.demo_buffer == "symmetric" and t.learn.threads == 1
+    assert t.learn.curve_every == 10_000 and t.learn.curve_episodes == 1
+    assert t.learn.frontier == "merge(mean)" and t.learn.frontier_size == 10
     assert t.learn.eval_seeds == (17, 59, 83, 129, 251)
+    paper = stlc.load(TASKS / "door_paper.task")
+    assert paper.learn.timesteps == 5_000_000 and paper.learn.gamma == 0.97 and paper.learn.tau == 0.5
+    assert paper.learn.frontier_size == 20 and paper.learn.backend == "sb3" and paper.learn.demo_buffer == "off"
+    assert paper.spec_names == t.spec_names and paper.demos.path == t.demos.path
     assert t.reward.model == "mlp[16, 16, 16]" and "hinge_qpos" in t.reward.inputs
     assert t.demos.count == 5 and t.demos.successful == 3
     reach = stlc.load(TASKS / "panda_reach.task")

@@ -142,6 +142,21 @@ def _load_plan(
     return seeds, sets, variants
 
 
+def _probe(address: str) -> None:
+    """A `host:port` (or `ray://host:port`) nobody listens on is a SweepError at once:
+    `ray.init` retries its connection for minutes before it gives up."""
+    import socket
+
+    hostport = address.split("://", 1)[-1]
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        return  # `auto` and other forms Ray resolves itself
+    try:
+        socket.create_connection((host or "127.0.0.1", int(port)), timeout=5).close()
+    except OSError as e:
+        raise SweepError(f"could not start the Ray cluster at {address}: {e.strerror or e}") from None
+
+
 def _start_ray(address: str | None, max_cpus: int | None) -> Any:
     """ray.init, with a one-line SweepError when it cannot start or connect."""
     import logging
@@ -159,6 +174,8 @@ def _start_ray(address: str | None, max_cpus: int | None) -> Any:
     }
     # Ray keeps its sockets, logs and spilled objects under /tmp/ray (or $RAY_TMPDIR), never
     # in the sweep or work tree.
+    if address:
+        _probe(address)
     try:
         if address:
             ray.init(address=address, **kw)
