@@ -34,7 +34,8 @@ def test_load_and_typed_settings() -> None:
     assert t.learn.eval_seeds == (17, 59, 83, 129, 251)
     paper = stlc.load(TASKS / "door_paper.task")
     assert paper.learn.timesteps == 5_000_000 and paper.learn.gamma == 0.97 and paper.learn.tau == 0.5
-    assert paper.learn.frontier_size == 20 and paper.learn.backend == "sb3" and paper.learn.demo_buffer == "off"
+    assert paper.learn.frontier_size == 20 and paper.learn.backend == "sb3"
+    assert paper.learn.demo_buffer == "off"
     assert paper.spec_names == t.spec_names and paper.demos.path == t.demos.path
     assert t.reward.model == "mlp[16, 16, 16]" and "hinge_qpos" in t.reward.inputs
     assert t.demos.count == 5 and t.demos.successful == 3
