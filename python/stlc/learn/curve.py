@@ -139,6 +139,7 @@ def plot(path: Path, task_name: str, rows: Sequence[dict[str, Any]], final: dict
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import EngFormatter
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), sharey=True)
     for ax, x in zip(axes, ("timesteps", "wall_s")):
@@ -148,8 +149,9 @@ def plot(path: Path, task_name: str, rows: Sequence[dict[str, Any]], final: dict
             xs,
             [100 * float(r["spec_satisfaction"]) for r in rows],
             marker="s",
-            ms=3,
+            ms=5,
             ls="--",
+            mfc="none",
             label="all specs hold",
         )
         if final is not None:
@@ -163,6 +165,8 @@ def plot(path: Path, task_name: str, rows: Sequence[dict[str, Any]], final: dict
                 label=f"final ({final['episodes']} episodes)",
             )
         ax.set_xlabel("env steps" if x == "timesteps" else "wall seconds")
+        # 50k, not 50000: six-digit tick labels run into each other.
+        ax.xaxis.set_major_formatter(EngFormatter(sep=""))
         ax.set_ylim(-5, 105)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("% of evaluation episodes")
