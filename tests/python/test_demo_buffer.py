@@ -13,23 +13,11 @@ from typing import Any
 
 import numpy as np
 import pytest
+from reward_models import Linear
 
 ROOT = Path(__file__).resolve().parents[2]
 TASKS = ROOT / "tasks"
 STLC = Path(sys.executable).with_name("stlc")
-
-
-class Linear:
-    """A reward model whose value is easy to predict: a·(first feature)."""
-
-    def __init__(self, a: float) -> None:
-        self.a = a
-
-    def predict(self, x: Any) -> Any:
-        return self.a * np.asarray(x)[..., 0]
-
-    def save(self, path: Any) -> None:
-        pass
 
 
 def setup(overrides: list[str]) -> Any:

@@ -239,6 +239,7 @@ def test_bad_inputs_get_clear_messages(tmp_path: Path) -> None:
 def test_relabel_rewrites_the_replay_buffer(tmp_path: Path) -> None:
     import stlc
     import torch
+    from reward_models import Linear
     from stlc.learn import training
     from stlc.learn.features import FeatureModel, Featurizer
 
@@ -250,16 +251,6 @@ def test_relabel_rewrites_the_replay_buffer(tmp_path: Path) -> None:
         )
         settings = training.reward_settings(task)
         feat = Featurizer(task)
-
-        class Linear:
-            def __init__(self, a: float) -> None:
-                self.a = a
-
-            def predict(self, x: Any) -> Any:
-                return self.a * np.asarray(x)[..., 0]
-
-            def save(self, path: Any) -> None:
-                pass
 
         holder = training.RewardHolder(FeatureModel(Linear(-1.0), feat, settings.offset))
         venv = training.build_vec_env(task, 0, holder)

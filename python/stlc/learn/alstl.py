@@ -208,7 +208,8 @@ def run(
             n = prefill(agent.replay_buffer, tape, training.episode_transitions(task, agent, venv, demos))
             log(f"replay buffer prefilled with {n} demonstration transitions")
     curve = learning_curve.Curve.resume(rd.root / "curve.csv", task.spec_names, int(agent.num_timesteps))
-    curve.save()
+    if int(lc.curve_every) > 0:
+        curve.save()  # a resumed run's curve, cut back to its checkpoint
     curve_envs: dict[int, Any] = {}
     if resume:
         if converged and int(lc.cycles) > done_cycles:

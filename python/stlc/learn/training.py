@@ -220,13 +220,14 @@ def use_threads(n: int) -> None:
     """`learn.threads` for torch, BLAS and XLA. XLA reads its flags when JAX first
     starts, so this runs before SBX is imported (the run does it first thing)."""
     import os
+    import sys
 
     import torch
     from threadpoolctl import threadpool_limits
 
     torch.set_num_threads(n)
     threadpool_limits(n)
-    if "jax" not in __import__("sys").modules:
+    if "jax" not in sys.modules:
         flags = os.environ.get("XLA_FLAGS", "")
         if "intra_op_parallelism_threads" not in flags:
             one = " --xla_cpu_multi_thread_eigen=false" if n == 1 else ""
