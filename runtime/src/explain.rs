@@ -169,44 +169,17 @@ fn descend(
                     .future_range(k, Window::new(0, *hi))
                     .and_then(|(_, last)| {
                         // max over t' of min(ψ(t'), min φ[k, t')): the first t' that gives it.
-                        let (phi, psi) = (at(*a), at(*b));
-                        let mut run = (f64::INFINITY, k);
-                        for t in k..=last {
-                            let m = MinAgg::op(run.0, psi[t]);
-                            if m == value {
-                                return Some(if psi[t] == value {
-                                    (*b, t)
-                                } else {
-                                    (*a, run.1)
-                                });
-                            }
-                            if phi[t] < run.0 {
-                                run = (phi[t], t);
-                            }
-                        }
-                        None
+                        deciding_step(at(*a), at(*b), value, k, k..=last)
+                            .map(|(left, t)| (if left { *a } else { *b }, t))
                     })
             }
             Op::Since(hi, a, b) => {
                 clock
                     .past_range(k, Window::new(0, *hi))
                     .and_then(|(first, _)| {
-                        let (phi, psi) = (at(*a), at(*b));
-                        let mut run = (f64::INFINITY, k);
-                        for t in (first..=k).rev() {
-                            let m = MinAgg::op(run.0, psi[t]);
-                            if m == value {
-                                return Some(if psi[t] == value {
-                                    (*b, t)
-                                } else {
-                                    (*a, run.1)
-                                });
-                            }
-                            if phi[t] < run.0 {
-                                run = (phi[t], t);
-                            }
-                        }
-                        None
+                        // The mirror image of `until`, scanning back from k.
+                        deciding_step(at(*a), at(*b), value, k, (first..=k).rev())
+                            .map(|(left, t)| (if left { *a } else { *b }, t))
                     })
             }
             // A negated formula (`!(p until q)`, which the compiler cannot push inside):
@@ -272,4 +245,30 @@ pub fn comparison(
 /// `lhs − rhs` as the runtime computes it (for tests and callers that check a comparison).
 pub fn margin(c: &Comparison) -> f64 {
     arith::sub(c.lhs_value, c.rhs_value)
+}
+
+/// The step that decides `until`/`since` at k: scanning `steps` outward from k, the first
+/// t' where min(ψ(t'), min of φ over the steps before t') equals `value`. Returns whether
+/// φ decides it (`true`, at the step of φ's running minimum) or ψ (`false`, at t').
+fn deciding_step(
+    phi: &[f64],
+    psi: &[f64],
+    value: f64,
+    k: usize,
+    steps: impl Iterator<Item = usize>,
+) -> Option<(bool, usize)> {
+    let mut run = (f64::INFINITY, k);
+    for t in steps {
+        if MinAgg::op(run.0, psi[t]) == value {
+            return Some(if psi[t] == value {
+                (false, t)
+            } else {
+                (true, run.1)
+            });
+        }
+        if phi[t] < run.0 {
+            run = (phi[t], t);
+        }
+    }
+    None
 }
