@@ -323,12 +323,30 @@ def _copy_set(tmp_path: Path, name: str = "set", sidecar: bool = True, which: st
     return dst
 
 
-def test_a_stale_default_set_is_made_again(tmp_path: Path) -> None:
+def test_an_existing_file_is_never_rewritten(tmp_path: Path) -> None:
     log: list[str] = []
-    path = _copy_set(tmp_path, sidecar=False)
-    demos, used = _demos_for(_lake(f'demos.path="{path}"'), log.append)
-    assert "has no sidecar" in log[-1] and "generating the demonstrations again" in log[-1]
-    assert used == path and path.with_suffix(".json").is_file() and len(demos) == 5
+    # No sidecar: a set for this run only; the file (maybe the only copy) stays.
+    bare = _copy_set(tmp_path, "bare", sidecar=False)
+    before = bare.read_bytes()
+    demos, used = _demos_for(_lake(f'demos.path="{bare}"'), log.append)
+    assert "has no sidecar" in log[-1] and "for this run" in log[-1] and "left as they are" in log[-1]
+    assert used is None and len(demos) == 5
+    assert bare.read_bytes() == before and not bare.with_suffix(".json").exists()
+
+    # This task's set, but the task now reads a field the file lacks (a spec was added).
+    path = _copy_set(tmp_path)
+    before, side = path.read_bytes(), path.with_suffix(".json").read_bytes()
+    extra = LAKE.read_text().replace("demos {", "signal extra: scalar = obs.row\n  demos {", 1)
+    task = _lake(f'demos.path="{path}"', src=extra, where=tmp_path)
+    demos, used = _demos_for(task, log.append)
+    assert "for this run" in log[-1] and "left as they are" in log[-1], log[-1]
+    assert used is None and path.read_bytes() == before
+    assert path.with_suffix(".json").read_bytes() == side
+
+    # Missing: generated into demos.path.
+    fresh = tmp_path / "fresh.npz"
+    demos, used = _demos_for(_lake(f'demos.path="{fresh}"'), log.append)
+    assert "does not exist" in log[-1] and used == fresh and fresh.with_suffix(".json").is_file()
 
     # This task's set with another count (a --set): a set for this run, the file untouched.
     before = path.read_bytes()

@@ -49,11 +49,12 @@ def _demos_for(task: Any, log: Any) -> tuple[list[Any], Path | None]:
 
     `source = file(...)`: that file, which must match the demos block (else ValueError
     saying what differs). Otherwise demos.path: used when it is this task's set as the
-    demos block asks for it; generated into it when it is missing, unreadable or has no
-    sidecar; generated for this run only when it is this task's set made with other
-    settings; refused when it is another task's."""
+    demos block asks for it; generated into it only when it does not exist. A file that
+    exists is never rewritten by a run (it may be the only copy of recorded data): when it
+    is unreadable, has no sidecar, lacks a field the task reads or was made with other
+    settings, a set is generated for this run only; another task's set is refused."""
     from . import demos as demos_mod
-    from .episode import load_episodes, sidecar
+    from .episode import load_episodes
 
     path = Path(getattr(task.demos, "path", "") or "")
     named = demos_mod._file_source(task.demos.source) is not None
@@ -69,8 +70,7 @@ def _demos_for(task: Any, log: Any) -> tuple[list[Any], Path | None]:
     try:
         _, prov = load_episodes(path)
     except ValueError as e:
-        log(f"{e}: generating the demonstrations again into {path}")
-        return _generate(task, path, write_to=path), path
+        return _for_this_run(task, path, str(e), log), None
     if prov and prov.get("task") not in (None, task.name):
         # Another task's set: never overwritten. Its fields may not even fit (that error first).
         demos_mod.read_demos(path, task)
@@ -81,22 +81,29 @@ def _demos_for(task: Any, log: Any) -> tuple[list[Any], Path | None]:
     try:
         episodes, prov = demos_mod.read_demos(path, task)
     except ValueError as e:
-        log(f"{e}: generating the demonstrations again into {path}")
-        return _generate(task, path, write_to=path), path
+        return _for_this_run(task, path, str(e), log), None
     differs = demos_mod.demos_mismatch(task, episodes, prov, recorded=False)
     if not differs:
         return episodes, path
     if not prov:
-        log(f"{path}: {differs[0]}: generating the demonstrations again into it")
-        return _generate(task, path, write_to=path), path
+        return _for_this_run(task, path, f"{path}: {differs[0]}", log), None
     # This task's set, made with other settings (often a --set): a new set for this run
     # only, so that the shared file is not rewritten back and forth.
+    why = f"{path} does not match the task's demos block ({'; '.join(differs)})"
+    return _for_this_run(task, path, why, log), None
+
+
+def _for_this_run(task: Any, path: Path, why: str, log: Any) -> list[Any]:
+    """A set generated for this run alone (the run directory keeps it as demos.npz), for
+    when the file at demos.path exists but cannot serve: that file is left as it is."""
+    from .episode import sidecar
+
     log(
-        f"{path} does not match the task's demos block ({'; '.join(differs)}): generating "
-        f"{task.demos.count} demonstrations for this run (kept in the run directory; "
-        f"{path} and {sidecar(path).name} are left as they are)"
+        f"{why}: generating {task.demos.count} demonstrations for this run (kept in the run "
+        f"directory; {path} and {sidecar(path).name} are left as they are; `stlc demos` "
+        "with this task replaces them)"
     )
-    return _generate(task, path, write_to=None), None
+    return _generate(task, path, write_to=None)
 
 
 def _generate(task: Any, path: Path, write_to: Path | None) -> list[Any]:
