@@ -105,17 +105,24 @@ def test_frozenlake_learns_and_weights_become_uniform(tmp_path: Path, task: str,
     uniform = np.full(3, 1 / 3)
     # The paper's FrozenLake figure: the weights move towards uniform as every spec is met.
     assert np.abs(last - uniform).max() < np.abs(first - uniform).max()
-    # Once every rollout is optimal, every spec is met equally well (the task's scales are
-    # chosen so): PeGLearn on the final frontier gives uniform weights.
+
+
+@pytest.mark.parametrize("task", ["frozenlake4x4", "frozenlake8x8"])
+def test_an_optimal_frontier_gives_uniform_weights(task: str) -> None:
+    """Where the weights of the test above head: once every rollout is optimal, every spec
+    is met equally well (the task's scales are chosen so), and PeGLearn on such a frontier
+    gives uniform weights. Checked on the scripted optimal demonstration, deterministically."""
     import stlc
     from stlc.learn.episode import load_episodes
     from stlc.learn.frontier import score, spec_graph
 
     t = stlc.load(TASKS / f"{task}.task")
-    final, _ = load_episodes(out / "cycles" / "cycle_005" / "frontier_next.npz")
-    sc = score(t, final)
-    if np.ptp(sc.normalized, axis=0).max() < 1e-9 and np.ptp(sc.normalized[0]) < 1e-9:
-        np.testing.assert_allclose(spec_graph(t, sc)["spec_weights"], uniform, atol=1e-9)
+    demos, _ = load_episodes(TASKS / "demos" / f"{task}.npz")
+    optimal = [e for e in demos if e.meta.get("optimality") == {}]
+    assert optimal, "the committed set has its optimal demonstration"
+    sc = score(t, [optimal[0]] * 5)
+    assert np.ptp(sc.normalized[0]) < 1e-9, sc.normalized[0]
+    np.testing.assert_allclose(spec_graph(t, sc)["spec_weights"], np.full(3, 1 / 3), atol=1e-9)
 
 
 def test_panda_reach_from_five_demos(tmp_path: Path) -> None:
