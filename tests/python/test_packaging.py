@@ -55,9 +55,10 @@ def test_requirements_are_the_pins_of_requirements_txt() -> None:
         for req in reqs:
             assert req == normal.get(norm(req)), f"{group}: `{req}` is not the pin {normal.get(norm(req))}"
             seen.add(norm(req))
-    # Every pin is in some extra, but robosuite's (its metadata conflicts with numpy 2).
+    # Every pin is in some extra, but the `--no-deps` ones (their metadata conflicts with
+    # the pinned stack: robosuite's with numpy 2, imitation's with gymnasium and SB3).
     assert seen == set(normal), sorted(set(normal) ^ seen)
-    assert set(nodeps) == {"robosuite"}
+    assert set(nodeps) == {"robosuite", "imitation"}
     # The extras nest: what runs a task (`learn`) has the environments.
     for outer, inner in (("learn", "envs"), ("sbx", "learn"), ("sweep", "learn")):
         assert set(extras[inner]) <= set(extras[outer]), (outer, inner)

@@ -126,7 +126,7 @@ def _imitation() -> Any:
     except ModuleNotFoundError:
         raise ValueError(
             "learn.algo = gail / airl needs the `imitation` library: "
-            "pip install --no-deps imitation==1.0.1 (see docs/results.md, Baselines)"
+            "pip install --no-deps imitation==1.0.1 (`make` installs it; see docs/results.md, Baselines)"
         ) from None
     return imitation
 
