@@ -337,88 +337,62 @@ struct Npy {
     is_bool: bool,
 }
 
+/// One `.npy` array, read with `ndarray-npy` and widened to f64 in row-major order.
+///
+/// The header is read first, and its shape checked against the bytes that follow, so that
+/// a hostile header (`shape: (10**15,)` over a few bytes) is an error here instead of an
+/// allocation that aborts the process inside the reader.
 fn parse_npy(b: &[u8]) -> Result<Npy, String> {
-    if b.len() < 10 || &b[..6] != b"\x93NUMPY" {
-        return Err("not a .npy array".into());
-    }
-    let (header_len, start) = match b[6] {
-        1 => (u16::from_le_bytes([b[8], b[9]]) as usize, 10),
-        2 | 3 if b.len() >= 12 => (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, 12),
-        v => return Err(format!("unsupported .npy version {v}")),
+    use ndarray_npy::npy::header::Header;
+    use py_literal::Value;
+
+    let mut rest = b;
+    let header = Header::from_reader(&mut rest).map_err(|e| format!("not a .npy array: {e}"))?;
+    let descr = match &header.type_descriptor {
+        Value::String(d) => d.clone(),
+        other => {
+            return Err(format!(
+                "unsupported dtype `{other}`; use float64, float32, integers or bool"
+            ))
+        }
     };
-    let header = b.get(start..start + header_len).ok_or("truncated header")?;
-    let header = std::str::from_utf8(header).map_err(|_| "header is not text")?;
-    let field = |key: &str| -> Option<&str> {
-        let at = header.find(&format!("'{key}'"))?;
-        let rest = header[at + key.len() + 2..]
-            .trim_start()
-            .strip_prefix(':')?
-            .trim_start();
-        Some(rest)
-    };
-    let descr = field("descr")
-        .and_then(|r| r.strip_prefix('\''))
-        .and_then(|r| r.split('\'').next())
-        .ok_or("no dtype in header")?;
-    let fortran = field("fortran_order").is_some_and(|r| r.starts_with("True"));
-    let shape_text = field("shape")
-        .and_then(|r| r.strip_prefix('('))
-        .and_then(|r| r.split(')').next())
-        .ok_or("no shape in header")?;
-    let shape: Vec<usize> = shape_text
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(|s| {
-            s.parse::<usize>()
-                .map_err(|_| format!("bad shape `({shape_text})`"))
-        })
-        .collect::<Result<_, _>>()?;
-    let too_big = || format!("shape ({shape_text}) is too large");
-    let count: usize = shape
-        .iter()
-        .try_fold(1usize, |a, &d| a.checked_mul(d))
-        .ok_or_else(too_big)?;
-    let body = &b[start + header_len..];
     let unsupported =
         || format!("unsupported dtype `{descr}`; use float64, float32, integers or bool");
-    // NumPy writes the byte order first: `<` little-endian, `>` big-endian (`astype('>f8')`
-    // or data from a big-endian machine), `|` for single bytes.
-    let (big_endian, kind) = match descr.split_at_checked(1) {
-        Some(("<", k)) => (false, k),
-        Some((">", k)) => (true, k),
-        Some(("|", k)) => (false, k),
-        _ => return Err(unsupported()),
+    let elem = Elem::parse(&descr).ok_or_else(unsupported)?;
+    let shape = header.shape.clone();
+    let shape_text = || {
+        let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
+        dims.join(", ")
     };
-    let elem = Elem::parse(kind).ok_or_else(unsupported)?;
-    let (size, is_bool) = (elem.size(), elem == Elem::Bool);
-    if size > 1 && descr.starts_with('|') {
-        return Err(unsupported());
-    }
-    let bytes = count.checked_mul(size).ok_or_else(too_big)?;
-    if body.len() < bytes {
+    // ndarray refuses (with a panic inside ndarray-npy) a shape whose non-zero axes
+    // multiply past isize::MAX bytes, even when another axis is 0: check that first.
+    let too_large = || format!("shape ({}) is too large", shape_text());
+    let nonzero = shape
+        .iter()
+        .filter(|&&d| d != 0)
+        .try_fold(elem.size(), |a, &d| a.checked_mul(d))
+        .filter(|&n| n <= isize::MAX as usize)
+        .ok_or_else(too_large)?;
+    let bytes = if shape.contains(&0) { 0 } else { nonzero };
+    if rest.len() < bytes {
         return Err(format!(
-            "truncated data: {} bytes for {count} values",
-            body.len()
+            "truncated data: {} bytes for shape ({})",
+            rest.len(),
+            shape_text()
         ));
     }
-    let mut data: Vec<f64> = body[..bytes]
-        .chunks_exact(size)
-        .map(|c| elem.value(c, big_endian))
-        .collect();
-    if fortran && shape.len() == 2 {
-        let (n, k) = (shape[0], shape[1]);
-        let col_major = data;
-        data = (0..n * k).map(|i| col_major[(i % k) * n + i / k]).collect();
-    }
+    // Trailing bytes after the data are ignored, as NumPy's own reader does.
+    let exact = &b[..b.len() - rest.len() + bytes];
+    let data = elem.read(exact).map_err(|e| format!("bad data: {e}"))?;
     Ok(Npy {
         shape,
         data,
-        is_bool,
+        is_bool: elem == Elem::Bool,
     })
 }
 
-/// The element types a trace array may have, by NumPy's type code.
+/// The element types a trace array may have, by NumPy's type code (`descr` without the
+/// byte-order character).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Elem {
     F8,
@@ -435,8 +409,10 @@ enum Elem {
 }
 
 impl Elem {
-    fn parse(code: &str) -> Option<Elem> {
-        Some(match code {
+    /// `<f8`, `>i4`, `|b1`, …: the byte order first (`|` only for single bytes).
+    fn parse(descr: &str) -> Option<Elem> {
+        let (order, code) = descr.split_at_checked(1)?;
+        let elem = match code {
             "f8" => Elem::F8,
             "f4" => Elem::F4,
             "i8" => Elem::I8,
@@ -449,7 +425,12 @@ impl Elem {
             "u1" => Elem::U1,
             "b1" => Elem::Bool,
             _ => return None,
-        })
+        };
+        match order {
+            "<" | ">" => Some(elem),
+            "|" if elem.size() == 1 => Some(elem),
+            _ => None,
+        }
     }
 
     fn size(self) -> usize {
@@ -461,28 +442,30 @@ impl Elem {
         }
     }
 
-    /// The value of one element; `c` holds exactly `self.size()` bytes.
-    fn value(self, c: &[u8], big_endian: bool) -> f64 {
-        // Little-endian in the low bytes of a word, whatever the file's order.
-        let mut w = [0u8; 8];
-        let n = c.len().min(8);
-        w[..n].copy_from_slice(&c[..n]);
-        if big_endian {
-            w[..n].reverse();
+    /// The whole array (header and exactly its data), in logical row-major order whatever
+    /// the file's layout, as f64.
+    fn read(self, npy: &[u8]) -> Result<Vec<f64>, ndarray_npy::ReadNpyError> {
+        use ndarray::ArrayD;
+        use ndarray_npy::ReadNpyExt;
+
+        fn widen<T: ndarray_npy::ReadableElement + Copy>(
+            npy: &[u8],
+            f: impl Fn(T) -> f64,
+        ) -> Result<Vec<f64>, ndarray_npy::ReadNpyError> {
+            Ok(ArrayD::<T>::read_npy(npy)?.iter().map(|&x| f(x)).collect())
         }
-        let w4 = [w[0], w[1], w[2], w[3]];
-        let w2 = [w[0], w[1]];
         match self {
-            Elem::F8 => f64::from_le_bytes(w),
-            Elem::I8 => i64::from_le_bytes(w) as f64,
-            Elem::U8 => u64::from_le_bytes(w) as f64,
-            Elem::F4 => f32::from_le_bytes(w4) as f64,
-            Elem::I4 => i32::from_le_bytes(w4) as f64,
-            Elem::U4 => u32::from_le_bytes(w4) as f64,
-            Elem::I2 => i16::from_le_bytes(w2) as f64,
-            Elem::U2 => u16::from_le_bytes(w2) as f64,
-            Elem::I1 => w[0] as i8 as f64,
-            Elem::U1 | Elem::Bool => w[0] as f64,
+            Elem::F8 => widen(npy, |x: f64| x),
+            Elem::F4 => widen(npy, |x: f32| x as f64),
+            Elem::I8 => widen(npy, |x: i64| x as f64),
+            Elem::I4 => widen(npy, |x: i32| x as f64),
+            Elem::I2 => widen(npy, |x: i16| x as f64),
+            Elem::I1 => widen(npy, |x: i8| x as f64),
+            Elem::U8 => widen(npy, |x: u64| x as f64),
+            Elem::U4 => widen(npy, |x: u32| x as f64),
+            Elem::U2 => widen(npy, |x: u16| x as f64),
+            Elem::U1 => widen(npy, |x: u8| x as f64),
+            Elem::Bool => widen(npy, |x: bool| if x { 1.0 } else { 0.0 }),
         }
     }
 }
@@ -504,7 +487,7 @@ mod tests {
 
     #[test]
     fn npy_header() {
-        let header = "{'descr': '<f8', 'fortran_order': False, 'shape': (2, 2), }";
+        let header = "{'descr': '<f8', 'fortran_order': False, 'shape': (2, 2), }\n";
         let mut b = b"\x93NUMPY\x01\x00".to_vec();
         b.extend_from_slice(&(header.len() as u16).to_le_bytes());
         b.extend_from_slice(header.as_bytes());
@@ -518,7 +501,8 @@ mod tests {
     }
 
     fn npy(descr: &str, shape: &str, body: &[u8]) -> Vec<u8> {
-        let header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
+        let header =
+            format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}\n");
         let mut b = b"\x93NUMPY\x01\x00".to_vec();
         b.extend_from_slice(&(header.len() as u16).to_le_bytes());
         b.extend_from_slice(header.as_bytes());
@@ -579,10 +563,43 @@ mod tests {
             assert_eq!(a.data, vec![*want], "{descr}");
             assert_eq!(a.is_bool, *descr == "|b1");
         }
-        for bad in ["<c16", "<U3", "|f8", "=f8", "", "<", "é8"] {
+        // A non-ASCII header is not .npy at all (versions 1 and 2 are ASCII).
+        assert!(parse_npy(&npy("é8", "(1,)", &[0; 16])).is_err());
+        for bad in ["<c16", "<U3", "|f8", "=f8", "", "<"] {
             let e = parse_npy(&npy(bad, "(1,)", &[0; 16])).unwrap_err();
             assert!(e.contains("unsupported dtype"), "{bad}: {e}");
         }
+    }
+
+    /// `np.asfortranarray` writes columns first; rows come back in row-major order.
+    #[test]
+    fn fortran_order() {
+        let header = "{'descr': '<f8', 'fortran_order': True, 'shape': (2, 3), }\n";
+        let mut b = b"\x93NUMPY\x01\x00".to_vec();
+        b.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        b.extend_from_slice(header.as_bytes());
+        // [[1, 2, 3], [4, 5, 6]] stored column by column.
+        for v in [1.0f64, 4.0, 2.0, 5.0, 3.0, 6.0] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        let a = parse_npy(&b).unwrap();
+        assert_eq!(a.data, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+    }
+
+    /// A header may claim any shape; the bytes decide, before anything is allocated.
+    #[test]
+    fn hostile_shapes() {
+        let e = parse_npy(&npy("<f8", "(1000000000000000,)", &[0; 16])).unwrap_err();
+        assert!(e.contains("truncated data: 16 bytes"), "{e}");
+        let e = parse_npy(&npy("<f8", "(4294967296, 4294967296)", &[0; 16])).unwrap_err();
+        assert!(e.contains("too large"), "{e}");
+        let e = parse_npy(&npy("<f8", "(3,)", &[0; 16])).unwrap_err();
+        assert!(e.contains("truncated"), "{e}");
+        // Extra bytes after the data are ignored.
+        assert_eq!(
+            parse_npy(&npy("<f8", "(1,)", &[0; 16])).unwrap().data,
+            vec![0.0]
+        );
     }
 
     mod never_panic {
@@ -622,7 +639,7 @@ mod tests {
                 .prop_map(|(descr, shape, fortran, body)| {
                     let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
                     let header = format!(
-                        "{{'descr': '{descr}', 'fortran_order': {}, 'shape': ({}{}), }}",
+                        "{{'descr': '{descr}', 'fortran_order': {}, 'shape': ({}{}), }}\n",
                         if fortran { "True" } else { "False" },
                         dims.join(", "),
                         if dims.len() == 1 { "," } else { "" }

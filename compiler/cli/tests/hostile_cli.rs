@@ -489,7 +489,7 @@ fn traces_of_the_wrong_shape_say_what_was_given_and_expected() {
     // A shape whose element count overflows is an error, not a panic.
     let huge = dir.join("huge.npz");
     let mut b = npy(&[1], &[0.0]);
-    let header = "{'descr': '<f8', 'fortran_order': False, 'shape': (18446744073709551615, 3), }";
+    let header = "{'descr': '<f8', 'fortran_order': False, 'shape': (18446744073709551615, 3), }\n";
     b.truncate(8);
     b.extend_from_slice(&(header.len() as u16).to_le_bytes());
     b.extend_from_slice(header.as_bytes());
