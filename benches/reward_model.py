@@ -1,8 +1,10 @@
-"""Per-call cost of the reward models' `predict` (called on every environment step).
+"""Per-call cost of the reward models' `predict` (the Rust prediction: every environment
+step, and every row of the replay buffer when a refit relabels it).
 
 Fits each model the paper uses on random data of the task's input width, then times
-`predict` on one input (D,) and on a batch (256, D); prints µs per call and per row. No
-thresholds: the numbers are for the docs and for spotting regressions by eye.
+`predict` on one input (D,), on a batch (256, D) and on a relabelling-sized batch
+(20 000, D); prints µs per call and per row. No thresholds: the numbers are for the docs
+and for spotting regressions by eye.
 
 Runs twice: with numpy's default BLAS threads and limited to one (threadpoolctl). On a
 busy machine a threaded BLAS can be many times slower for the batch case; batch 1 is a
@@ -54,12 +56,17 @@ def main() -> None:
     for threads in (None, 1):
         with threadpool_limits(limits=threads):
             print(f"\nBLAS threads: {'default' if threads is None else threads}")
-            print(f"{'model':40s} {'batch 1 µs/call':>16s} {'batch 256 µs/call':>18s} {'µs/row':>8s}")
+            print(
+                f"{'model':40s} {'batch 1 µs/call':>16s} {'batch 256 µs/call':>18s} {'µs/row':>8s}"
+                f" {'20 000 rows µs/row':>19s}"
+            )
             for name, model, X in fitted:
                 one, batch = X[0].copy(), X[:256].copy()
+                big = rng.normal(size=(20000, X.shape[1]))
                 t1 = per_call(model.predict, one, args.calls)
                 t256 = per_call(model.predict, batch, max(args.calls // 50, 20))
-                print(f"{name:40s} {t1:16.1f} {t256:18.1f} {t256 / 256:8.2f}")
+                tbig = per_call(model.predict, big, 1, repeats=3)
+                print(f"{name:40s} {t1:16.1f} {t256:18.1f} {t256 / 256:8.2f} {tbig / len(big):19.2f}")
                 if isinstance(model, MLPReward):
                     net = model.torch_network()
                     mean, std = model.mean, model.std

@@ -157,16 +157,31 @@ impl Mlp {
 
     /// The reward of one feature vector (`x.len() == input_dim()`).
     pub fn predict(&self, x: &[f64]) -> f64 {
+        self.predict_with(x, &mut Scratch::default())
+    }
+
+    /// `predict` with the activations kept in `s`, so that a batch allocates once.
+    fn predict_with(&self, x: &[f64], s: &mut Scratch) -> f64 {
         debug_assert_eq!(x.len(), self.input_dim());
-        let mut a: Vec<f32> = x.iter().map(|v| *v as f32).collect();
-        let mut b = Vec::new();
+        let (a, b) = (&mut s.a, &mut s.b);
+        a.clear();
+        a.extend(x.iter().map(|v| *v as f32));
         for layer in &self.hidden {
-            layer.forward(&a, &mut b);
-            std::mem::swap(&mut a, &mut b);
+            layer.forward(a, b);
+            std::mem::swap(a, b);
         }
         let y: f32 = a.iter().zip(&self.out_w).map(|(h, w)| h * w).sum::<f32>() + self.out_b;
         f64::from(y).clamp(-self.range, self.range)
     }
+}
+
+/// Working memory of one prediction, reused across the rows of a batch.
+#[derive(Debug, Default)]
+struct Scratch {
+    a: Vec<f32>,
+    b: Vec<f32>,
+    q: Vec<f64>,
+    d2: Vec<f64>,
 }
 
 /// eˣ for x ≤ 0, in straight-line arithmetic that the compiler vectorises (libm's `exp`
@@ -323,18 +338,26 @@ impl Gp {
 
     /// The reward of one feature vector (`x.len() == input_dim()`).
     pub fn predict(&self, x: &[f64]) -> f64 {
+        self.predict_with(x, &mut Scratch::default())
+    }
+
+    /// `predict` with its vectors kept in `s`, so that a batch allocates once.
+    fn predict_with(&self, x: &[f64], s: &mut Scratch) -> f64 {
         debug_assert_eq!(x.len(), self.dim);
-        let q: Vec<f64> = x
-            .iter()
-            .zip(&self.mean)
-            .zip(&self.inv_scale)
-            .map(|((v, m), s)| (v - m) * s)
-            .collect();
+        let (q, d2) = (&mut s.q, &mut s.d2);
+        q.clear();
+        q.extend(
+            x.iter()
+                .zip(&self.mean)
+                .zip(&self.inv_scale)
+                .map(|((v, m), s)| (v - m) * s),
+        );
         let qq: f64 = q.iter().map(|v| v * v).sum();
-        // ‖q − zᵢ‖² = ‖zᵢ‖² + ‖q‖² − 2 q·zᵢ, as the Python path expands it.
+        // ‖q − zᵢ‖² = ‖zᵢ‖² + ‖q‖² − 2 q·zᵢ (the expansion the GP was solved with).
         let n = self.alpha.len();
-        let mut d2: Vec<f64> = self.z2.iter().map(|z2| z2 + qq).collect();
-        for (col, qj) in self.zt.chunks_exact(n).zip(&q) {
+        d2.clear();
+        d2.extend(self.z2.iter().map(|z2| z2 + qq));
+        for (col, qj) in self.zt.chunks_exact(n).zip(q.iter()) {
             let c = -2.0 * qj;
             for (d, z) in d2.iter_mut().zip(col) {
                 *d += c * z;
@@ -389,6 +412,34 @@ impl RewardModel {
             RewardModel::Mlp(m) => m.predict(x),
             RewardModel::Gp(g) => g.predict(x),
         })
+    }
+
+    /// The reward of every row of `x` (rows of `input_dim()` features, one after the
+    /// other): the one prediction the run uses, for a single step and for relabelling a
+    /// whole replay buffer alike. A non-finite feature is an error naming its row.
+    pub fn predict_rows(&self, x: &[f64]) -> Result<Vec<f64>, ModelError> {
+        let d = self.input_dim();
+        if !x.len().is_multiple_of(d) {
+            return err(format!(
+                "{} values are not whole rows of {d} reward features",
+                x.len()
+            ));
+        }
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return err(format!(
+                "row {}: reward feature {} is not finite ({})",
+                i / d,
+                i % d,
+                x[i]
+            ));
+        }
+        let mut s = Scratch::default();
+        Ok(x.chunks_exact(d)
+            .map(|row| match self {
+                RewardModel::Mlp(m) => m.predict_with(row, &mut s),
+                RewardModel::Gp(g) => g.predict_with(row, &mut s),
+            })
+            .collect())
     }
 }
 
@@ -478,6 +529,11 @@ mod tests {
             let want = mlp_reference(&layers, &out_w, out_b, &x);
             let got = m.predict(&x);
             prop_assert!((got - want).abs() <= 1e-4 * (1.0 + want.abs()), "{got} vs {want}");
+            let model = RewardModel::Mlp(m);
+            let rows: Vec<f64> = [x.clone(), x.iter().map(|v| -v).collect(), x.clone()].concat();
+            let batch = model.predict_rows(&rows).unwrap();
+            let single: Vec<f64> = rows.chunks_exact(d).map(|r| model.predict(r).unwrap()).collect();
+            prop_assert_eq!(batch, single);
         }
 
         #[test]
@@ -504,6 +560,12 @@ mod tests {
             let want = gp_reference(&z, &alpha, &mean, &std, &ls, s, &x);
             let got = g.predict(&x);
             prop_assert!((got - want).abs() <= 1e-9 * (1.0 + want.abs()), "{got} vs {want}");
+            // A batch (scratch reused across rows) gives each row's own prediction exactly.
+            let model = RewardModel::Gp(g);
+            let rows: Vec<f64> = [x.clone(), z[..d].to_vec(), x.clone()].concat();
+            let batch = model.predict_rows(&rows).unwrap();
+            let single: Vec<f64> = rows.chunks_exact(d).map(|r| model.predict(r).unwrap()).collect();
+            prop_assert_eq!(batch, single);
         }
     }
 
@@ -589,5 +651,14 @@ mod tests {
         assert!(m.predict(&[0.0]).is_err());
         assert!(m.predict(&[0.0, f64::NAN]).is_err());
         assert_eq!(m.predict(&[0.0, 0.0]).unwrap(), 1.0);
+        assert_eq!(m.predict_rows(&[0.0; 4]).unwrap(), vec![1.0, 1.0]);
+        assert_eq!(m.predict_rows(&[]).unwrap(), Vec::<f64>::new());
+        let e = m.predict_rows(&[0.0, 0.0, 0.0, f64::INFINITY]).unwrap_err();
+        assert!(e.0.contains("row 1: reward feature 1 is not finite"), "{e}");
+        assert!(m
+            .predict_rows(&[0.0; 3])
+            .unwrap_err()
+            .0
+            .contains("not whole rows of 2"));
     }
 }

@@ -255,13 +255,9 @@ impl PyRewardKernel {
             self.check_width(shape[1])?;
             let v: Vec<f64> = x.as_array().iter().copied().collect();
             let f = self.featurize(&v, shape[0])?;
-            let dim = self.feature_dim().max(1);
-            let out = f
-                .chunks_exact(dim)
-                .take(shape[0])
-                .map(|row| self.model.predict(row))
-                .collect::<Result<Vec<f64>, _>>()
-                .map_err(value_err)?;
+            let model = &self.model;
+            // Relabelling a replay buffer is 10⁵–10⁶ rows: no reason to hold the GIL.
+            let out = py.detach(|| model.predict_rows(&f)).map_err(value_err)?;
             Ok(PyArray1::from_vec(py, out))
         })
     }

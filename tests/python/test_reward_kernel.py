@@ -1,6 +1,8 @@
-"""The Rust reward kernel (`_RewardKernel`, `FeatureModel`'s per-step path) against the
-numpy path it replaces: the same signals and forward pass, for every task of the paper,
-both model kinds and both feature modes, and the same errors on bad input."""
+"""The Rust reward kernel (`_RewardKernel`: the one prediction a run uses, per step and in
+batches) against independent references: the task's signals computed by the numpy
+featurizer, then the fitting library's own forward pass (torch for the MLP, GPyTorch for
+the GP), for every task of the paper, both model kinds and both feature modes; and the
+errors on bad input."""
 
 from __future__ import annotations
 
@@ -34,22 +36,25 @@ def fitted(task: stlc.Task, kind: str, mode: str | None = None, seed: int = 0) -
 @pytest.mark.parametrize("name", TASKS)
 @pytest.mark.parametrize("kind", ["mlp", "gp"])
 @pytest.mark.parametrize("mode", ["signals", "inputs"])
-def test_kernel_agrees_with_numpy(name: str, kind: str, mode: str) -> None:
+def test_kernel_agrees_with_the_fitting_library(name: str, kind: str, mode: str) -> None:
     task = stlc.load(ROOT / "tasks" / f"{name}.task")
     fm = fitted(task, kind, mode)
     assert fm.kernel is not None
     assert fm.kernel.input_dim == fm.featurizer.input_dim
     rng = np.random.default_rng(7)
     X = rng.normal(size=(40, fm.featurizer.input_dim)) * 2.0
-    want = fm.model.predict(fm.featurizer(X)) - fm.offset
+    F = fm.featurizer(X)
+    ref = fm.model.torch_predict(F) if kind == "mlp" else fm.model.gpytorch_predict(F)
+    want = ref - fm.offset
     one = np.array([fm.predict(x) for x in X])
-    few = fm.predict(X[:3])
-    many = fm.predict(X)  # numpy path (more rows than KERNEL_ROWS)
-    # float32 MLP: summation order differs from numpy's BLAS; the GP is float64.
-    tol = 1e-5 if kind == "mlp" else 1e-12
+    many = fm.predict(X)
+    # float32 MLP: torch's summation order differs; the GP: GPyTorch solves its own α.
+    tol = 1e-5
     np.testing.assert_allclose(one, want, atol=tol, rtol=0)
-    np.testing.assert_allclose(few, want[:3], atol=tol, rtol=0)
-    np.testing.assert_array_equal(many, want)
+    np.testing.assert_allclose(many, want, atol=tol, rtol=0)
+    # One implementation: a row gets the same reward alone, in a batch, and from the model.
+    np.testing.assert_array_equal(many, one)
+    np.testing.assert_allclose(fm.model.predict(F) - fm.offset, many, atol=1e-12, rtol=0)
     assert isinstance(fm.predict(X[0]), float)
 
 

@@ -190,6 +190,7 @@ def test_behaviour_cloning_trains_on_the_demonstrations_only(tmp_path: Path) -> 
 def test_gail_runs_with_the_pinned_stack(tmp_path: Path) -> None:
     # imitation is pinned (`# no-deps:` in python/requirements.txt): this must not skip.
     import imitation  # noqa: F401
+
     out = tmp_path / "gail"
     stlc_run(
         str(TASKS / "frozenlake4x4.task"), "--set", "learn.algo=gail", "--set", "learn.timesteps=2048",

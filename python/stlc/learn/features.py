@@ -64,14 +64,12 @@ class Featurizer:
 class FeatureModel:
     """A reward model behind a featurizer: `predict(raw inputs)`.
 
-    Training calls it once per environment step, with one input vector. That path goes
-    through the model's Rust kernel (`model.kernel`: the signals and the forward pass in
-    one call, a few µs), because in numpy the featurizer and the model cost 80–90 µs per
-    step, about 8 % of a panda-gym step. Batches (HER's relabelled goals, relabelling the
-    replay buffer) stay on the numpy path, where the matrix products are vectorised."""
-
-    # Up to this many rows go through the kernel, row by row; more, through numpy.
-    KERNEL_ROWS = 8
+    The built-in models predict through their Rust kernel (`model.kernel`): the task's
+    signals and the forward pass in one call, for one environment step (a few µs; the
+    numpy featurizer and model took 80–90 µs, about 8 % of a panda-gym step) and for a
+    batch (HER's relabelled goals, relabelling the replay buffer) alike, so that a state
+    gets the same reward whichever path asks. A model without a kernel (a user's own
+    `RewardModel`) goes through the numpy featurizer."""
 
     def __init__(self, model: Any, featurizer: Featurizer, offset: float = 0.0) -> None:
         self.model = model
@@ -86,14 +84,17 @@ class FeatureModel:
         f = self.featurizer
         task = f.task._t if f.mode == "signals" else None
         widths = [(n, s.stop - s.start) for n, (s, _) in f.slices.items()]
-        return make(task, widths)
+        try:
+            return make(task, widths)
+        except NotImplementedError:  # a RewardModel subclass with no Rust kernel
+            return None
 
     def predict(self, x: Any) -> Any:
         if self.kernel is not None:
             X = np.asarray(x, dtype=np.float64)
             if X.ndim == 1:
                 return self.kernel(X) - self.offset
-            if X.ndim == 2 and len(X) <= self.KERNEL_ROWS:
+            if X.ndim == 2:
                 return self.kernel.predict(np.ascontiguousarray(X)) - self.offset
         return self.model.predict(self.featurizer(x)) - self.offset
 

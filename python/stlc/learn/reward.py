@@ -292,8 +292,17 @@ class RewardModel(ABC):
     `fit(X, y)` trains from scratch and returns facts about the fit (at least `loss`);
     `predict(x)` takes (D,) -> a 0-d array or (B, D) -> (B,), clamped to ±`range`.
     `save(path)` writes one `.npz` atomically; `RewardModel.load(path)` (or
-    `load_reward_model`) reads any kind back, and predicting after a load needs only numpy.
+    `load_reward_model`) reads any kind back, and predicting after a load needs neither
+    torch nor GPyTorch.
+
+    Prediction has one implementation, in Rust (`stlc_alstl::reward`, through the model's
+    `kernel`): `predict` here, the per-step reward of training and the relabelling of
+    whole replay buffers all run it. torch and GPyTorch only fit; their own forward passes
+    (`torch_predict`, `gpytorch_predict`) are the independent references the tests hold
+    the Rust one to.
     """
+
+    _rust: Any = None  # the kernel on raw features, built on first use after a fit or load
 
     kind: ClassVar[str]
     range: float
@@ -361,6 +370,21 @@ class RewardModel(ABC):
             raise ValueError("fit: X and y must be finite")
         return X, y
 
+    def kernel(self, task: Any, inputs: Sequence[tuple[str, int]]) -> Any:
+        """The prediction as a Rust `_RewardKernel` reading the reward inputs `inputs`
+        ((field, width) side by side) through `task`'s signals, or directly when `task` is
+        None (see `stlc.learn.features.FeatureModel`)."""
+        raise NotImplementedError
+
+    def _predict_rows(self, X: Any) -> np.ndarray:
+        """`predict` for the built-in kinds: checked here, computed by the Rust kernel."""
+        x = self._check_input(X)
+        if self._rust is None:
+            self._rust = self.kernel(None, [("x", int(self.input_dim or 0))])
+        if x.ndim == 1:
+            return np.asarray(self._rust(np.ascontiguousarray(x)), dtype=np.float64)
+        return np.asarray(self._rust.predict(np.ascontiguousarray(x)), dtype=np.float64)
+
     def _check_input(self, X: Any) -> np.ndarray:
         if self.input_dim is None:
             raise RuntimeError(f"{type(self).__name__}.predict: the model is not fitted")
@@ -385,10 +409,9 @@ class MLPReward(RewardModel):
 
     Inputs are standardised with the training set's mean and std (stored with the model);
     targets stay in [−range, range], and predictions are clamped to it. Training runs in
-    float32 with torch; prediction is a float32 numpy forward pass of the trained weights,
-    with the standardisation folded into the first layer, because it runs on every
-    environment step where torch's per-call overhead would dominate (and `kernel` gives
-    the same pass in Rust, which `FeatureModel` uses for single states).
+    float32 with torch; prediction is the Rust float32 forward pass of the trained
+    weights, with the standardisation folded into the first layer, because it runs on
+    every environment step where torch's per-call overhead would dominate.
     """
 
     kind = "mlp"
@@ -479,20 +502,13 @@ class MLPReward(RewardModel):
         ]
         last_w, last_b = pairs[-1]
         self._fast = pairs[:-1] + [(np.ascontiguousarray(last_w[:, 0]), last_b)]
+        self._rust = None
 
     def predict(self, X: np.ndarray) -> np.ndarray:
-        h = self._check_input(X).astype(np.float32)
-        for W, b in self._fast[:-1]:
-            h = h @ W
-            h += b
-            np.maximum(h, 0.0, out=h)
-        w, b = self._fast[-1]
-        return np.asarray(np.clip(h @ w + b[0], -self.range, self.range), dtype=np.float64)
+        return self._predict_rows(X)
 
     def kernel(self, task: Any, inputs: Sequence[tuple[str, int]]) -> Any:
-        """This forward pass in Rust (`stlc._stlc._RewardKernel`), reading the reward inputs
-        `inputs` ((field, width) side by side) through `task`'s signals, or directly when
-        `task` is None (see `FeatureModel`)."""
+        """The forward pass in Rust (`stlc._stlc._RewardKernel`; see `RewardModel.kernel`)."""
         from .._stlc import _RewardKernel
 
         if self.input_dim is None:
@@ -572,8 +588,8 @@ class GPReward(RewardModel):
     Exact inference costs O(M³), so at most `max_points` rows (default 2000, a uniform
     random subset drawn with `seed`) are used. Inputs are standardised and targets divided
     by their std for training; the prediction is the posterior mean c + k(x, X)α,
-    computed in numpy from the learned hyperparameters (α solved once after training),
-    clamped to ±range.
+    computed in Rust from the learned hyperparameters (α solved once after training, in
+    numpy), clamped to ±range.
 
     `iterations` Adam steps at `lr`: the default 0.1 is the usual GP step size;
     `make_reward_model` does not pass the task's `reward.lr` (sized for the MLP, 1e-3 would
@@ -686,6 +702,7 @@ class GPReward(RewardModel):
 
     def _solve(self, Xn: np.ndarray, yn: np.ndarray) -> None:
         """α = (K + noise·I)⁻¹(y − c) by Cholesky, with jitter if K is numerically singular."""
+        self._rust = None
         self.Z = Xn / self.lengthscale
         self._z2 = np.sum(self.Z**2, axis=1)
         K = self._kernel(self.Z)
@@ -708,19 +725,10 @@ class GPReward(RewardModel):
         return np.asarray(self.outputscale * np.exp(-0.5 * np.maximum(d2, 0.0)))
 
     def predict(self, X: np.ndarray) -> np.ndarray:
-        x = self._check_input(X)
-        q = (x - self.mean) / (self.std * self.lengthscale)
-        if x.ndim == 1:
-            d2 = self._z2 - 2.0 * (self.Z @ q) + q @ q
-            mu = self.outputscale * (np.exp(-0.5 * np.maximum(d2, 0.0)) @ self.alpha)
-            return np.asarray(np.clip(self.y_scale * (self.constant + mu), -self.range, self.range))
-        out = np.empty(len(q))
-        for s in range(0, len(q), 4096):  # bounds the (B, N) kernel block
-            out[s : s + 4096] = self._kernel(q[s : s + 4096]) @ self.alpha
-        return np.clip(self.y_scale * (self.constant + out), -self.range, self.range)
+        return self._predict_rows(X)
 
     def kernel(self, task: Any, inputs: Sequence[tuple[str, int]]) -> Any:
-        """The posterior mean in Rust (`stlc._stlc._RewardKernel`; see `MLPReward.kernel`)."""
+        """The posterior mean in Rust (`stlc._stlc._RewardKernel`; see `RewardModel.kernel`)."""
         from .._stlc import _RewardKernel
 
         if self.input_dim is None:
@@ -741,7 +749,7 @@ class GPReward(RewardModel):
 
     def gpytorch_predict(self, X: np.ndarray) -> np.ndarray:
         """The posterior mean from the fitted gpytorch model itself, clamped like `predict`
-        (checks the numpy path; only after `fit` in this process)."""
+        (the reference for the Rust prediction; only after `fit` in this process)."""
         import gpytorch
         import torch
 
@@ -793,6 +801,7 @@ class GPReward(RewardModel):
         m.Z, m.alpha = arrays["Z"], arrays["alpha"]
         m._z2 = np.sum(m.Z**2, axis=1)
         m.input_dim = len(m.mean)
+        m._rust = None
         return m
 
 
