@@ -1,5 +1,5 @@
 //! The arguments of the commands that hand over to Python (`stlc run`, `stlc demos`,
-//! `stlc sweep`), declared once, and the two small syntaxes of `sweep` (`--seeds 0-4`,
+//! `stlc sweep`, `stlc enjoy`), declared once, and the two small syntaxes of `sweep` (`--seeds 0-4`,
 //! `--variant NAME:key=value,...`), parsed here for both sides.
 //!
 //! `stlc run` checks the task in Rust, then runs `python -m stlc.learn run` with the
@@ -53,6 +53,10 @@ pub struct CommandSpec {
     pub name: &'static str,
     pub about: &'static str,
     pub args: &'static [ArgSpec],
+    /// The first positional is a task file, checked in Rust (with the `--set`
+    /// overrides) before Python starts; otherwise the arguments go to Python unchecked
+    /// beyond their types (`enjoy RUN` reads the task saved in the run directory).
+    pub checks_task: bool,
 }
 
 const fn opt(
@@ -128,6 +132,7 @@ pub const RUN: CommandSpec = CommandSpec {
             "No progress bar (the default when stderr is not a terminal).",
         ),
     ],
+    checks_task: true,
 };
 
 pub const DEMOS: CommandSpec = CommandSpec {
@@ -185,6 +190,7 @@ pub const DEMOS: CommandSpec = CommandSpec {
             "Print only the demo lines and the summary.",
         ),
     ],
+    checks_task: true,
 };
 
 pub const SWEEP: CommandSpec = CommandSpec {
@@ -236,10 +242,51 @@ pub const SWEEP: CommandSpec = CommandSpec {
             "CPUs of the local Ray (default: all of this machine's); ignored with --address.",
         ),
     ],
+    checks_task: true,
+};
+
+pub const ENJOY: CommandSpec = CommandSpec {
+    name: "enjoy",
+    about: "Replay the trained policy of a run directory: each episode's spec verdicts (with why a violated spec fails), a summary, and optionally a video.",
+    args: &[
+        ArgSpec {
+            name: "run",
+            positional: true,
+            value: ArgValue::Path,
+            metavar: "RUN",
+            help: "The run directory `stlc run` made (finished or interrupted).",
+            unless: None,
+        },
+        opt(
+            "episodes",
+            ArgValue::Int { min: 1 },
+            "N",
+            "Episodes to replay (default 5).",
+        ),
+        opt(
+            "video",
+            ArgValue::Path,
+            "FILE",
+            "Write the episodes as a video: FILE.gif, or FILE.mp4 (rendered off-screen).",
+        ),
+        opt(
+            "cycle",
+            ArgValue::Int { min: 1 },
+            "K",
+            "Replay the policy of cycle K (cycles/cycle_K) instead of the final one.",
+        ),
+        opt(
+            "seed",
+            ArgValue::Int { min: 0 },
+            "S",
+            "Evaluation seed: the episodes are the evaluation's `seed S, episode 1..N` (default: the first of `learn.eval_seeds`).",
+        ),
+    ],
+    checks_task: false,
 };
 
 /// Every command declared here.
-pub const COMMANDS: &[CommandSpec] = &[RUN, DEMOS, SWEEP];
+pub const COMMANDS: &[CommandSpec] = &[RUN, DEMOS, SWEEP, ENJOY];
 
 /// The variant a sweep runs when none is given: the task as it is.
 pub const DEFAULT_VARIANT: &str = "task";
@@ -387,7 +434,11 @@ pub fn json() -> Value {
         .map(|c| {
             (
                 c.name.to_string(),
-                json!({ "about": c.about, "args": c.args.iter().map(arg).collect::<Vec<_>>() }),
+                json!({
+                    "about": c.about,
+                    "args": c.args.iter().map(arg).collect::<Vec<_>>(),
+                    "checks_task": c.checks_task,
+                }),
             )
         })
         .collect::<serde_json::Map<_, _>>()
@@ -468,5 +519,7 @@ mod tests {
         assert_eq!(j["demos"]["args"][1]["kind"], "int");
         assert_eq!(j["demos"]["args"][1]["min"], 1);
         assert_eq!(j["run"]["args"][5]["dest"], "no_progress");
+        assert_eq!(j["enjoy"]["args"][0]["name"], "run");
+        assert_eq!(j["enjoy"]["checks_task"], false);
     }
 }

@@ -300,3 +300,77 @@ pub fn text(p: &Program, sig: &[Vec<f64>], e: &Explanation, time: TimeBase<'_>) 
     }
     out
 }
+
+/// Every comparison of every spec, with both sides over the whole trace: the thresholds
+/// a trajectory is measured against (the report's trajectory figure draws each `lhs`
+/// against its `rhs`). The predicates are those at formula positions under each spec's
+/// root (below `and`/`or`/`not` and the temporal operators, not inside terms such as
+/// `first_time`), each once, as the explainer names them (`d <= 0.2`, constant on the
+/// right). `negated`: an odd number of negations lies above it (the optimiser pushes
+/// negations into the predicates, so this is rare). Boolean signals and constants have
+/// no sides and are left out. A JSON list, one entry per spec:
+/// `{"spec", "comparisons": [{"predicate", "lhs", "op", "rhs", "negated",
+/// "lhs_values", "rhs_values"}]}`, ±∞ as the strings "inf" / "-inf".
+pub fn comparisons_json(p: &Program, sig: &[Vec<f64>]) -> Value {
+    fn walk(p: &Program, n: NodeId, negated: bool, out: &mut Vec<(NodeId, bool)>) {
+        match &p.nodes[n as usize] {
+            Op::Min(v) | Op::Max(v) => v.iter().for_each(|c| walk(p, *c, negated, out)),
+            Op::Always(_, a) | Op::Eventually(_, a) | Op::Historically(_, a) | Op::Once(_, a) => {
+                walk(p, *a, negated, out)
+            }
+            Op::Until(_, a, b) | Op::Since(_, a, b) => {
+                walk(p, *a, negated, out);
+                walk(p, *b, negated, out);
+            }
+            Op::Neg(a) if kind(&p.nodes[*a as usize]) != "predicate" => walk(p, *a, !negated, out),
+            Op::Neg(a) => {
+                if !out.iter().any(|(m, _)| m == a) {
+                    out.push((*a, !negated));
+                }
+            }
+            _ => {
+                if !out.iter().any(|(m, _)| *m == n) {
+                    out.push((n, negated));
+                }
+            }
+        }
+    }
+    let series = |id: NodeId| -> Value {
+        Value::Array(sig[id as usize].iter().map(|v| num_json(*v)).collect())
+    };
+    let docs: Vec<Value> = p
+        .roots
+        .iter()
+        .map(|root| {
+            let mut found = Vec::new();
+            walk(p, root.node, false, &mut found);
+            let list: Vec<Value> = found
+                .into_iter()
+                .filter_map(|(n, negated)| {
+                    let (l, op, r, swapped) = sides(p, n)?;
+                    let (a, b) = match &p.nodes[n as usize] {
+                        Op::Sub(a, b) if swapped => (*b, Some(*a)),
+                        Op::Sub(a, b) => (*a, Some(*b)),
+                        _ => (n, None),
+                    };
+                    // `x >= 0` when the node is not a difference: the node against zero.
+                    let rhs_values = b.map_or_else(
+                        || Value::Array(vec![json!(0.0); sig[n as usize].len()]),
+                        series,
+                    );
+                    Some(json!({
+                        "predicate": formula_text(p, n),
+                        "lhs": l,
+                        "op": op,
+                        "rhs": r,
+                        "negated": negated,
+                        "lhs_values": series(a),
+                        "rhs_values": rhs_values,
+                    }))
+                })
+                .collect();
+            json!({ "spec": root.name, "comparisons": list })
+        })
+        .collect();
+    Value::Array(docs)
+}

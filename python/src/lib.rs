@@ -561,6 +561,27 @@ impl PyTask {
         })
     }
 
+    /// Every spec's comparisons with both sides over the trace, as a JSON list (see
+    /// `stlc_compiler::explain::comparisons_json`).
+    fn comparisons<'py>(
+        &self,
+        py: Python<'py>,
+        names: Vec<String>,
+        arrays: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        is_bool: Vec<bool>,
+    ) -> PyResult<String> {
+        guard(|| {
+            let cols = self.task_columns(&names, &arrays, &is_bool)?;
+            let program = &self.program;
+            let trace = make_trace(program, &cols, false)?;
+            let clock = Clock::Samples(cols.len.unwrap_or(0));
+            let (_, nodes) = py
+                .detach(|| stlc_runtime::explain(program, &trace, &clock))
+                .map_err(value_err)?;
+            Ok(explain_text::comparisons_json(program, &nodes).to_string())
+        })
+    }
+
     /// p_t = ρ(φ, τ[0..=t], 0) for every spec (rows) and t (columns).
     fn prefix_robustness<'py>(
         &self,

@@ -18,6 +18,7 @@ from ._stlc import CompileError, InternalError, __version__, _robustness_signal
 
 __all__ = [
     "CompileError",
+    "Comparison",
     "Explanation",
     "Formula",
     "Robustness",
@@ -120,7 +121,7 @@ def update_frontier(
 
 from .formula import Formula  # noqa: E402
 from .registration import register_when_gymnasium_is_imported  # noqa: E402
-from .results import Explanation, Robustness  # noqa: E402
+from .results import Comparison, Explanation, Robustness  # noqa: E402
 from .task import Monitor, Task, compile, load  # noqa: E402  (task.py uses _columns above)
 
 # The Gymnasium ids `stlc/<task>` (gymnasium 1.x has no plugin entry points).

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Explanation", "PathStep", "Robustness", "Side"]
+__all__ = ["Comparison", "Explanation", "PathStep", "Robustness", "Side"]
 
 
 class Robustness(Mapping[str, float]):
@@ -187,6 +187,44 @@ class Explanation:
 
     def __str__(self) -> str:
         return self.sentence()
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One comparison of a spec with both of its sides over a trace (`Task.comparisons`):
+    `lhs op rhs` as the explainer prints it (constant on the right, `<` as `<=`), and
+    each side's value at every sample. `negated`: it stands under an odd number of
+    negations, so the spec asks for the opposite."""
+
+    spec: str
+    predicate: str
+    lhs: str
+    op: str
+    rhs: str
+    negated: bool
+    lhs_values: np.ndarray
+    rhs_values: np.ndarray
+
+    @staticmethod
+    def from_json(d: Mapping[str, Any], spec: str = "") -> Comparison:
+        return Comparison(
+            spec=str(d.get("spec", spec)),
+            predicate=d["predicate"],
+            lhs=d["lhs"],
+            op=d["op"],
+            rhs=d["rhs"],
+            negated=bool(d["negated"]),
+            lhs_values=np.array([_num(v) for v in d["lhs_values"]], dtype=np.float64),
+            rhs_values=np.array([_num(v) for v in d["rhs_values"]], dtype=np.float64),
+        )
+
+    @property
+    def threshold(self) -> float | None:
+        """The right side when it is the same at every sample (a constant), else None."""
+        r = self.rhs_values
+        if len(r) == 0 or not np.all(r == r[0]):
+            return None
+        return float(r[0])
 
 
 def _is_number(text: str) -> bool:

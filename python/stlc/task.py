@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _checks, _stlc
-from .results import Explanation, Robustness
+from .results import Comparison, Explanation, Robustness
 
 ArrayLike = Union[npt.ArrayLike, np.ndarray]
 Trace = Mapping[str, ArrayLike]
@@ -494,6 +494,13 @@ class Task:
         `Explanation`): spec name -> Explanation, in `spec_names` order."""
         docs = json.loads(self._t.explain(*_columns(trace), _times(times)))
         return {d["spec"]: Explanation.from_json(d) for d in docs}
+
+    def comparisons(self, trace: Trace) -> dict[str, list[Comparison]]:
+        """Every comparison of every spec with both of its sides over the trace (see
+        `Comparison`): spec name -> its comparisons, in `spec_names` order. What a trace
+        is measured against: `d <= 0.2` gives d(t) and the threshold 0.2."""
+        docs = json.loads(self._t.comparisons(*_columns(trace)))
+        return {d["spec"]: [Comparison.from_json(c, d["spec"]) for c in d["comparisons"]] for d in docs}
 
     def normalize(self, raw: ArrayLike) -> np.ndarray:
         """Each spec's normalised robustness, from raw values (one per spec)."""

@@ -127,7 +127,7 @@ const EXIT_ERRORS: u8 = 1;
 const EXIT_USAGE: u8 = 2;
 
 fn main() -> ExitCode {
-    // `run` and `demos` hand over to Python: their arguments are declared once, in
+    // `run`, `demos`, `sweep` and `enjoy` hand over to Python: their arguments are declared once, in
     // `stlc_compiler::cli_args`, for clap here and argparse there.
     let mut command = Cli::command();
     for spec in cli_args::COMMANDS {
@@ -145,6 +145,8 @@ fn main() -> ExitCode {
             Some(task) => learn("demos", task),
             None => EXIT_USAGE,
         },
+        // The run directory holds its own checked task: Python reads and reports on it.
+        Some(("enjoy", _)) => launch::hand_over("enjoy", &launch::original_args("enjoy")),
         Some(("sweep", m)) => match m.get_one::<PathBuf>("task") {
             Some(task) => sweep(
                 task,
@@ -168,14 +170,23 @@ fn main() -> ExitCode {
 fn handover_command(spec: &'static cli_args::CommandSpec) -> clap::Command {
     use clap::{Arg, ArgAction};
     use cli_args::ArgValue;
+    let check = if spec.checks_task {
+        "Checks the task (with the --set overrides) like `stlc check`; when it checks, runs"
+    } else {
+        "Runs"
+    };
+    let task_code = if spec.checks_task {
+        "1 when the task does not check, "
+    } else {
+        ""
+    };
     let mut c = clap::Command::new(spec.name)
         .about(spec.about)
         .after_help(format!(
-            "Checks the task (with the --set overrides) like `stlc check`; when it checks, runs \
-         `python -m stlc.learn {}` with the arguments exactly as given. The interpreter is \
-         $STLC_PYTHON, else python3 or python next to this stlc (as installed in .venv/bin), \
-         else python3 on PATH. Exit code: Python's; 1 when the task does not check, 2 for \
-         usage errors or when no Python with the stlc module can be found.",
+            "{check} `python -m stlc.learn {}` with the arguments exactly as given. The \
+         interpreter is $STLC_PYTHON, else python3 or python next to this stlc (as installed \
+         in .venv/bin), else python3 on PATH. Exit code: Python's; {task_code}2 for usage \
+         errors or when no Python with the stlc module can be found.",
             spec.name
         ));
     for a in spec.args {

@@ -584,6 +584,46 @@ fn run_hands_every_argument_to_python_and_returns_its_exit_code() {
 
 #[cfg(unix)]
 #[test]
+fn enjoy_hands_its_run_directory_to_python_unchecked() {
+    let dir = scratch("enjoy");
+    let py = dir.join("python3");
+    fake_python(&py);
+    // No task file is checked here: the run directory holds its own.
+    let out = stlc_with(
+        &[
+            "enjoy",
+            "runs/x",
+            "--episodes",
+            "3",
+            "--video",
+            "a.gif",
+            "--cycle",
+            "2",
+        ],
+        &[("STLC_PYTHON", py.to_str().unwrap())],
+    );
+    assert_eq!(out.status.code(), Some(7), "{}", text(&out.stderr));
+    assert_eq!(
+        text(&out.stdout).trim(),
+        "ARGS: -m stlc.learn enjoy runs/x --episodes 3 --video a.gif --cycle 2"
+    );
+    // Its flags are declared like the others': bounds are usage errors before Python.
+    let out = stlc_with(
+        &["enjoy", "runs/x", "--episodes", "0"],
+        &[("STLC_PYTHON", py.to_str().unwrap())],
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(out.stdout.is_empty());
+    let help = text(&stlc(&["enjoy", "--help"]).stdout);
+    for flag in ["--episodes", "--video", "--cycle", "--seed", "RUN"] {
+        assert!(help.contains(flag), "{flag} in {help}");
+    }
+    assert!(!help.contains("Checks the task"), "{help}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[cfg(unix)]
+#[test]
 fn run_finds_the_python_next_to_stlc() {
     let dir = scratch("beside");
     let exe = dir.join("stlc");

@@ -22,6 +22,7 @@ from __future__ import annotations
 import abc
 import importlib
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, ClassVar, Protocol, Union
 
@@ -31,6 +32,7 @@ import numpy as np
 __all__ = [
     "Adapter",
     "AdapterFactory",
+    "SuccessThreshold",
     "TaskEnv",
     "adapter",
     "field_shape",
@@ -84,6 +86,22 @@ class EnvSpecLike(Protocol):
 Getter = Callable[[Any], Any]
 
 
+@dataclass(frozen=True)
+class SuccessThreshold:
+    """An environment's own success criterion when it is a threshold on a quantity of
+    the observation fields: `quantity op threshold` (panda-gym: ‖achieved_goal −
+    desired_goal‖ < distance_threshold). `of(fields)` computes the quantity at every
+    sample of an episode's fields ((T,) or (T, k) arrays). For figures that show how far
+    the specs' thresholds are from the environment's."""
+
+    quantity: str
+    op: str
+    threshold: float
+    # Where the number comes from (`distance_threshold`), for captions.
+    source: str
+    of: Callable[[Mapping[str, np.ndarray]], np.ndarray]
+
+
 def field_shape(type_: str) -> tuple[int, ...]:
     """The numpy shape of one sample of a field type: `scalar`/`bool` -> (), `vecN` -> (N,)."""
     if type_ in ("scalar", "bool"):
@@ -125,6 +143,12 @@ class Adapter(abc.ABC):
     def raw_observation(self, env: gym.Env[Any, Any], obs: Any) -> Any:
         """What the fields are read from, after `reset` or `step` returned `obs`."""
         return obs
+
+    def success_threshold(self, env: gym.Env[Any, Any]) -> SuccessThreshold | None:
+        """The environment's success criterion as a threshold (see `SuccessThreshold`),
+        read from the built `env`, when it is one; None when it is not (a goal tile, a
+        robosuite `_check_success`, whose constants robosuite does not expose)."""
+        return None
 
     def derived_getter(self, name: str) -> Getter:
         """A function of the raw observation computing the derived field `name`."""

@@ -6,6 +6,9 @@ Every field is derived from the tile and the map (`env.unwrapped.desc`, Gymnasiu
 `hole_dist` (Manhattan distance to the nearest H, 0 in a hole), `hole`, `goal`.
 `info["is_success"]` is "the agent is on G"; the episode terminates on H or G and
 `TimeLimit(max_episode_steps)` truncates it.
+
+`render=True` draws the lake with Pillow (`_LakePicture`, 64 px a tile): Gymnasium's own
+rgb_array renderer needs pygame, which the pinned stack does not have.
 """
 
 from __future__ import annotations
@@ -56,6 +59,44 @@ class _Success(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs)
         return obs, reward, terminated, truncated, info
 
 
+# Tile colours of the picture: frozen, hole, start, goal; and the agent.
+_TILE = {"F": (196, 226, 250), "H": (32, 58, 104), "S": (214, 214, 214), "G": (88, 184, 96)}
+_AGENT = (214, 48, 48)
+TILE_PX = 64
+
+
+class _LakePicture(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
+    """`render()` as an RGB array, drawn from the map and the agent's tile."""
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self)
+        gym.Wrapper.__init__(self, env)
+        desc = env.unwrapped.desc  # type: ignore[attr-defined]
+        self._rows = ["".join(c.decode() if isinstance(c, bytes) else str(c) for c in r) for r in desc]
+
+    @property
+    def render_mode(self) -> str | None:  # type: ignore[override]
+        return "rgb_array"
+
+    def render(self) -> Any:
+        from PIL import Image, ImageDraw
+
+        nrow, ncol = len(self._rows), len(self._rows[0])
+        img = Image.new("RGB", (ncol * TILE_PX, nrow * TILE_PX), (255, 255, 255))
+        draw = ImageDraw.Draw(img)
+        for r, line in enumerate(self._rows):
+            for c, tile in enumerate(line):
+                box = (c * TILE_PX, r * TILE_PX, (c + 1) * TILE_PX - 1, (r + 1) * TILE_PX - 1)
+                draw.rectangle(box, fill=_TILE.get(tile, _TILE["F"]), outline=(255, 255, 255))
+        s = int(self.env.unwrapped.s)  # type: ignore[attr-defined]
+        r, c = divmod(s, ncol)
+        m = TILE_PX // 4
+        draw.ellipse(
+            (c * TILE_PX + m, r * TILE_PX + m, (c + 1) * TILE_PX - m, (r + 1) * TILE_PX - m), fill=_AGENT
+        )
+        return np.asarray(img)
+
+
 class FrozenLakeAdapter(Adapter):
     kind = "gymnasium"
     defaults = {"is_slippery": False}
@@ -75,8 +116,9 @@ class FrozenLakeAdapter(Adapter):
             map_name=str(self.options["map"]),
             is_slippery=bool(self.options["is_slippery"]),
             max_episode_steps=int(self.spec.episode_steps),
-            render_mode="rgb_array" if render else None,
         )
+        if render:
+            env = _LakePicture(env)
         self.table = lake_table(env.unwrapped.desc)  # type: ignore[attr-defined]
         if seed is not None:
             env.action_space.seed(seed)

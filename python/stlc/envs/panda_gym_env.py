@@ -19,7 +19,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from . import Adapter
+from . import Adapter, SuccessThreshold
 
 
 class SeedContinuity(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
@@ -38,6 +38,13 @@ class SeedContinuity(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructo
         elif self._seeds is not None:
             seed = int(self._seeds.integers(2**31 - 1))
         return self.env.reset(seed=seed, options=options)
+
+
+def _goal_distance(fields: Any) -> np.ndarray:
+    diff = np.asarray(fields["achieved_goal"], dtype=np.float64) - np.asarray(
+        fields["desired_goal"], dtype=np.float64
+    )
+    return np.asarray(np.linalg.norm(diff.reshape(len(diff), -1), axis=1))
 
 
 class PandaGymAdapter(Adapter):
@@ -66,3 +73,17 @@ class PandaGymAdapter(Adapter):
             env.action_space.seed(seed)
             env.reset(seed=seed)
         return env
+
+    def success_threshold(self, env: gym.Env[Any, Any]) -> SuccessThreshold | None:
+        # panda-gym's is_success: ‖achieved − desired‖ < task.distance_threshold (0.05 m).
+        task = getattr(env.unwrapped, "task", None)
+        threshold = getattr(task, "distance_threshold", None)
+        if threshold is None:
+            return None
+        return SuccessThreshold(
+            quantity="‖achieved_goal − desired_goal‖",
+            op="<",
+            threshold=float(threshold),
+            source="distance_threshold",
+            of=_goal_distance,
+        )

@@ -1,9 +1,11 @@
-"""`python -m stlc.learn run|demos ...`: what `stlc run` and `stlc demos` start.
+"""`python -m stlc.learn run|demos|sweep|enjoy ...`: what `stlc run`, `stlc demos`,
+`stlc sweep` and `stlc enjoy` start.
 
 stlc run TASK [--out DIR] [--set key=value]... [--seed N] [--no-progress]
 stlc run --resume DIR [--set learn.cycles=N] [--set learn.timesteps=N] [--no-progress]
 stlc demos TASK [--count N] [--out FILE] [--source scripted|expert] [--seed N] ...
 stlc sweep TASK [--seeds 0-4] [--variant NAME:key=value,...]... [--out DIR] [--resume] ...
+stlc enjoy RUN [--episodes N] [--video FILE.gif|FILE.mp4] [--cycle K] [--seed S]
 
 Exit status: 0 done (a finished run resumed: nothing to do), 1 a task that does not
 check or demonstrations that cannot be made, 2 bad arguments, files or directories,
@@ -257,6 +259,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from .sweep import main_sweep
 
             return main_sweep(rest)
+        if cmd == "enjoy":
+            from .enjoy import main_enjoy
+
+            return main_enjoy(rest)
     except stlc.CompileError as e:
         print(getattr(e, "rendered", str(e)), file=sys.stderr)
         return 1
@@ -280,7 +286,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ) as e:
         print(f"error: {_one_line(e)}", file=sys.stderr)
         return 2
-    print(f"error: unknown command `{cmd}` (run, demos, sweep)", file=sys.stderr)
+    print(f"error: unknown command `{cmd}` (run, demos, sweep, enjoy)", file=sys.stderr)
     return 2
 
 

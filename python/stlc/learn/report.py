@@ -1,5 +1,6 @@
 """Plots like the paper's figures (PGA statistics, spec weights, success rate and episode
-length over cycles) and `report.md`, which shows them."""
+length over cycles), one evaluation trajectory against the specs' thresholds
+(trajectory_plot.py), and `report.md`, which shows them."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from typing import Any
 
 from .explain import failure_section
 from .rundir import RunDir
+from .trajectory_plot import section as trajectory_section
 
 __all__ = ["plot_cycles", "write"]
 
@@ -113,6 +115,8 @@ def write(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]], summary: 
             f"| {p['seed']} | {100 * p['success_rate']:.0f} % | {100 * p['spec_satisfaction']:.0f} % "
             f"| {p['mean_length']:.1f} |"
         )
+    # One evaluation episode against the specs' thresholds (trajectory_plot.py).
+    lines += ["", *trajectory_section(rd, task)]
     if has_curve:
         lines += [
             "",
