@@ -19,7 +19,7 @@ def _flags(help_text: str) -> set[str]:
     return set(re.findall(r"^\s+(--[a-z][a-z-]+)", help_text, flags=re.M)) - {"--help"}
 
 
-@pytest.mark.parametrize("command", ["run", "demos", "sweep"])
+@pytest.mark.parametrize("command", ["run", "demos", "sweep", "enjoy"])
 def test_python_and_cli_declare_the_same_flags(command: str) -> None:
     ours = {s for a in parser(command)._actions for s in a.option_strings if s.startswith("--")} - {"--help"}
     cli = subprocess.run([str(STLC), command, "--help"], capture_output=True, text=True, check=True)

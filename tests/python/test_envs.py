@@ -507,7 +507,8 @@ def test_frozenlake_check_env(size: str) -> None:
 
 
 def test_render_off_screen() -> None:
-    for name, shape in [("Door", (256, 256, 3)), ("PandaReach-v3", (480, 720, 3))]:
+    # FrozenLake is drawn by the adapter (Gymnasium's renderer needs pygame, not pinned).
+    for name, shape in [("Door", (256, 256, 3)), ("PandaReach-v3", (480, 720, 3)), ("4x4", (256, 256, 3))]:
         task, _ = built(name)
         env = stlc.envs.make(task, render=True)
         try:
