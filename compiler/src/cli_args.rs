@@ -125,7 +125,7 @@ pub const RUN: CommandSpec = CommandSpec {
             "no-progress",
             ArgValue::Flag,
             "",
-            "No progress bar (the default when stderr is not a terminal).",
+            "Plain progress lines on stderr instead of the live status line (the default when stderr is not a terminal).",
         ),
     ],
 };

@@ -151,6 +151,8 @@ codes! {
         "Two settings say the same thing in different ways, so one of them would be ignored. `demos.source = file(\"x.npz\")` names the file the demonstrations are read from, which is also where they are stored: do not give `demos.path` as well.";
     NeedsReplayBuffer = "E0068", Error, "setting needs an off-policy algorithm",
         "`learn.backend = sbx` and `learn.demo_buffer` concern the replay buffer and the update of SAC and TQC; A2C and PPO learn from fresh rollouts and always run on Stable-Baselines3.";
+    IncompatibleSettings = "E0069", Error, "settings that cannot be combined",
+        "Two learn settings that each work alone but not together: `demo_buffer = prefill` stores the demonstrations as the transitions of one training env, so it needs `n_envs = 1` (`symmetric` works with any number); `device` chooses torch's device, which SBX (`backend = sbx`, JAX) does not use.";
     // ---- command line
     BadOverride = "E0070", Error, "invalid override",
         "An override (`stlc check --set block.key=value`, or `overrides=` in Python) names a block (`demos`, `reward`, `learn`) or `env`, a dot, a key, `=` and a value written as in a task file: `--set learn.timesteps=10000`, `--set learn.frontier='merge(min)'`, `--set env.reward_type='\"dense\"'`. The value is checked exactly as if it were written in the file.";

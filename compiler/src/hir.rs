@@ -314,6 +314,25 @@ impl Backend {
     }
 }
 
+/// Where torch runs the policy updates (`learn.device`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Device {
+    Cpu,
+    Cuda,
+    /// A GPU when torch sees one, else the CPU.
+    Auto,
+}
+
+impl Device {
+    pub fn name(self) -> &'static str {
+        match self {
+            Device::Cpu => "cpu",
+            Device::Cuda => "cuda",
+            Device::Auto => "auto",
+        }
+    }
+}
+
 /// Where demonstrations go in the replay buffer (`learn.demo_buffer`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DemoBuffer {
@@ -391,6 +410,8 @@ pub struct LearnConfig {
     pub seed: u64,
     pub backend: Backend,
     pub threads: u32,
+    pub device: Device,
+    pub n_envs: u32,
     pub demo_buffer: DemoBuffer,
     pub curve_every: u64,
     pub curve_episodes: u32,

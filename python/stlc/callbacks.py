@@ -15,9 +15,11 @@ that ended since the last dump (CSV, TensorBoard, stdout, as the model's logger 
 | `stl/<spec>/satisfied` | fraction of the episodes with ρ > 0 |
 | `episode/pga` | mean PGA of the episodes (the task's `learn.pga_lambda`) |
 | `episode/success_rate` | fraction of the episodes with `info["is_success"]` (the environment's criterion) |
+| `episode/env_return` | mean return of the environment's own reward (where the info has `env_return`) |
 
-The `stl/` keys are those of the info; the aggregates are under `episode/`, so no spec
-name can collide with them.
+`stlc run`'s training envs put `env_return` in the info: the environment's own reward is
+logged there, never trained on. The `stl/` keys are those of the info; the aggregates
+are under `episode/`, so no spec name can collide with them.
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ def episode_values(info: dict[str, Any]) -> dict[str, float]:
         out["episode/pga"] = float(info["stl_pga"])
     if "is_success" in info:
         out["episode/success_rate"] = float(bool(info["is_success"]))
+    if "env_return" in info:
+        out["episode/env_return"] = float(info["env_return"])
     return out
 
 

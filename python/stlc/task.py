@@ -196,6 +196,10 @@ class LearnConfig:
     # "sb3" or "sbx": the library that runs SAC / TQC.
     backend: str
     threads: int
+    # torch's device for the policy: "cpu", "cuda" or "auto".
+    device: str
+    # Training envs stepped together (worker processes when > 1, FrozenLake excepted).
+    n_envs: int
     # "off", "prefill" or "symmetric": demonstrations in the replay buffer.
     demo_buffer: str
     curve_every: int

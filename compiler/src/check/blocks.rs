@@ -11,9 +11,9 @@ use crate::config::{self, Const, Setting};
 use crate::diagnostic::{Diagnostic, Sink};
 use crate::envs::{ActionSpace, EnvSchema};
 use crate::hir::{
-    Algo, Backend, DemoBuffer, DemoSource, DemosConfig, EnvReward, FrontierUpdate, LearnConfig,
-    Normalization, RewardConfig, RewardFeatures, RewardForm, RewardModel, RewardSource, Signal,
-    Statistic,
+    Algo, Backend, DemoBuffer, DemoSource, DemosConfig, Device, EnvReward, FrontierUpdate,
+    LearnConfig, Normalization, RewardConfig, RewardFeatures, RewardForm, RewardModel,
+    RewardSource, Signal, Statistic,
 };
 use crate::suggest;
 
@@ -385,6 +385,41 @@ impl BlockChecker<'_> {
                 }
             }
         }
+        // Prefilled demonstrations are stored as the transitions of one env, at positions
+        // the reward tape shares with the buffer; SB3 stores one row per step of all envs.
+        if let (Some(n), Some("prefill")) = (s.get("n_envs"), get.word("demo_buffer")) {
+            if get.int("n_envs", 1) > 1 {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::IncompatibleSettings,
+                        n.span,
+                        "`demo_buffer = prefill` needs one training env",
+                    )
+                    .with_label("more than one env")
+                    .with_secondary(
+                        s["demo_buffer"].span,
+                        "stores the demonstrations as one env's transitions",
+                    )
+                    .with_hint(
+                        "use `demo_buffer = symmetric` (any number of envs), or `n_envs = 1`",
+                    ),
+                );
+            }
+        }
+        if let (Some(d), Some("sbx")) = (s.get("device"), get.word("backend")) {
+            if get.word("device") != Some("cpu") {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::IncompatibleSettings,
+                        d.span,
+                        "`device` chooses torch's device, and `backend = sbx` runs on JAX",
+                    )
+                    .with_label("not used by SBX")
+                    .with_secondary(s["backend"].span, "JAX picks its own device")
+                    .with_hint("remove `device`, or use `backend = sb3`"),
+                );
+            }
+        }
         let timesteps = get.int("timesteps", 0);
         let cycles = get.int("cycles", 5);
         if let (Some(t), true) = (s.get("timesteps"), timesteps > 0) {
@@ -465,6 +500,12 @@ impl BlockChecker<'_> {
                 _ => Backend::Sb3,
             },
             threads: get.int("threads", 1) as u32,
+            device: match get.word("device") {
+                Some("cuda") => Device::Cuda,
+                Some("auto") => Device::Auto,
+                _ => Device::Cpu,
+            },
+            n_envs: get.int("n_envs", if algo.off_policy() { 1 } else { 8 }) as u32,
             demo_buffer: match get.word("demo_buffer") {
                 Some("prefill") => DemoBuffer::Prefill,
                 Some("symmetric") => DemoBuffer::Symmetric,

@@ -43,7 +43,7 @@ def load_task(path: str | Path, sets: Sequence[str]) -> Any:
     return stlc.load(path)
 
 
-def _demos_for(task: Any, log: Any) -> tuple[list[Any], Path | None]:
+def _demos_for(task: Any, log: Any, progress: Any = None) -> tuple[list[Any], Path | None]:
     """The demonstrations a new run starts from, and the file they came from (None: made
     for this run only). See docs/demos.md, "Which set a run uses".
 
@@ -66,11 +66,11 @@ def _demos_for(task: Any, log: Any) -> tuple[list[Any], Path | None]:
     if not path.is_file():
         n, source = task.demos.count, task.demos.source
         log(f"{path} does not exist: generating {n} demonstrations ({source} expert)")
-        return _generate(task, path, write_to=path), path
+        return _generate(task, path, write_to=path, progress=progress), path
     try:
         _, prov = load_episodes(path)
     except ValueError as e:
-        return _for_this_run(task, path, str(e), log), None
+        return _for_this_run(task, path, str(e), log, progress), None
     if prov and prov.get("task") not in (None, task.name):
         # Another task's set: never overwritten. Its fields may not even fit (that error first).
         demos_mod.read_demos(path, task)
@@ -81,19 +81,19 @@ def _demos_for(task: Any, log: Any) -> tuple[list[Any], Path | None]:
     try:
         episodes, prov = demos_mod.read_demos(path, task)
     except ValueError as e:
-        return _for_this_run(task, path, str(e), log), None
+        return _for_this_run(task, path, str(e), log, progress), None
     differs = demos_mod.demos_mismatch(task, episodes, prov, recorded=False)
     if not differs:
         return episodes, path
     if not prov:
-        return _for_this_run(task, path, f"{path}: {differs[0]}", log), None
+        return _for_this_run(task, path, f"{path}: {differs[0]}", log, progress), None
     # This task's set, made with other settings (often a --set): a new set for this run
     # only, so that the shared file is not rewritten back and forth.
     why = f"{path} does not match the task's demos block ({'; '.join(differs)})"
-    return _for_this_run(task, path, why, log), None
+    return _for_this_run(task, path, why, log, progress), None
 
 
-def _for_this_run(task: Any, path: Path, why: str, log: Any) -> list[Any]:
+def _for_this_run(task: Any, path: Path, why: str, log: Any, progress: Any = None) -> list[Any]:
     """A set generated for this run alone (the run directory keeps it as demos.npz), for
     when the file at demos.path exists but cannot serve: that file is left as it is."""
     from .episode import sidecar
@@ -103,17 +103,21 @@ def _for_this_run(task: Any, path: Path, why: str, log: Any) -> list[Any]:
         f"directory; {path} and {sidecar(path).name} are left as they are; `stlc demos` "
         "with this task replaces them)"
     )
-    return _generate(task, path, write_to=None)
+    return _generate(task, path, write_to=None, progress=progress)
 
 
-def _generate(task: Any, path: Path, write_to: Path | None) -> list[Any]:
+def _generate(task: Any, path: Path, write_to: Path | None, progress: Any = None) -> list[Any]:
     from . import demos as demos_mod
     from .writable import check_file
 
     if write_to is not None:
         check_file(write_to, "demos.path")
+    on_demo = None
+    if progress is not None:
+        progress.demos(int(task.demos.count), expert=str(task.demos.source) == "expert")
+        on_demo = lambda n: progress.episode_done()  # noqa: E731
     try:
-        episodes, provenance = demos_mod.generate_demos(task)
+        episodes, provenance = demos_mod.generate_demos(task, on_demo=on_demo)
     except RuntimeError as e:  # its "gave up after N rollouts"; not a bug
         raise DemosFailed(str(e)) from None
     if write_to is not None:
@@ -147,7 +151,8 @@ def cmd_run(argv: Sequence[str]) -> int:
     from .rundir import RunDir
 
     RunDir(out).check_new()
-    demos, demos_path = _demos_for(task, print)
+    progress = _progress(args)
+    demos, demos_path = _demos_for(task, progress.wrap(print), progress)
     doc = config_doc(task, args.set)
     try:
         run(
@@ -155,7 +160,7 @@ def cmd_run(argv: Sequence[str]) -> int:
             out,
             demos,
             seed=args.seed,
-            progress=_progress(args),
+            progress=progress,
             task_source=Path(args.task).read_text(),
             config=doc,
             demos_path=demos_path,
@@ -225,8 +230,12 @@ def _interrupted(out: Path) -> int:
     return 130
 
 
-def _progress(args: Any) -> bool:
-    return not args.no_progress and sys.stderr.isatty()
+def _progress(args: Any) -> Any:
+    """The run's progress display: live on a terminal, plain lines otherwise or with
+    --no-progress (progress.py)."""
+    from .progress import RunProgress, mode_for
+
+    return RunProgress(mode_for(bool(args.no_progress)))
 
 
 def cmd_demos(argv: Sequence[str]) -> int:

@@ -26,8 +26,9 @@ import numpy as np
 
 from .checkpoint import committed_state, load_latest
 from .episode import Episode, rollout, save_episodes
-from .features import FeatureModel, Featurizer
+from .features import Featurizer
 from .frontier import Scores, score, spec_graph, update
+from .progress import RunProgress, mode_for
 from .rundir import DamagedFile, RunDir, RunDirError
 
 __all__ = ["RunResult", "run"]
@@ -116,7 +117,7 @@ def run(
     *,
     seed: int | None = None,
     resume: bool = False,
-    progress: bool = False,
+    progress: bool | RunProgress = False,
     log: Log = print,
     task_source: str | None = None,
     config: dict[str, Any] | None = None,
@@ -131,19 +132,62 @@ def run(
     `task.learn.cycles` and `timesteps` may exceed the saved ones, to extend the run
     (`resume_overrides`, the `--set` values that did it, are recorded in config.json). A
     finished run is not run again: its summary is returned as it is. A directory with no
-    finished cycle starts over. `warn` gets the warnings (default: stderr)."""
+    finished cycle starts over. `warn` gets the warnings (default: stderr). `progress`: a
+    progress.RunProgress, or True for the live display on stderr (lines when it is no
+    terminal), False for none."""
+    if not isinstance(progress, RunProgress):
+        progress = RunProgress(mode_for(False) if progress else "off")
+    try:
+        return _run(
+            task,
+            out,
+            demos,
+            seed=seed,
+            resume=resume,
+            progress=progress,
+            log=progress.wrap(log),
+            task_source=task_source,
+            config=config,
+            demos_path=demos_path,
+            resume_overrides=resume_overrides,
+            warn=progress.wrap(warn if warn is not None else _stderr),
+        )
+    finally:
+        progress.close()
+
+
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def _run(
+    task: Any,
+    out: str | Path,
+    demos: Sequence[Episode],
+    *,
+    seed: int | None,
+    resume: bool,
+    progress: RunProgress,
+    log: Log,
+    task_source: str | None,
+    config: dict[str, Any] | None,
+    demos_path: str | Path | None,
+    resume_overrides: Sequence[str],
+    warn: Log,
+) -> RunResult:
     from . import baselines, evaluate, report, training
     from . import curve as learning_curve
     from .buffers import prefill
     from .reward import infer_rewards, make_reward_model
 
-    say_warning: Log = warn if warn is not None else (lambda m: print(m, file=sys.stderr, flush=True))
+    say_warning = warn
     rd = RunDir(out)
     lc = task.learn
     # One thread by default: the reward model predicts one state per env step, and BLAS
     # threads only add wake-up latency to such small products (measured 4–5× slower
     # under load); docs/algorithm.md has the numbers for the policy update.
     training.use_threads(int(lc.threads))
+    training.device_for(task)  # a GPU torch cannot see: said before anything is written
     seed = int(lc.seed if seed is None else seed)
     if lc.algo in baselines.IMITATION:  # BC, GAIL, AIRL: no AL-STL cycles (baselines.py)
         return baselines.run_imitation(
@@ -156,6 +200,7 @@ def run(
             config=config,
             task_source=task_source,
             demos_path=demos_path,
+            progress=progress,
         )
     state = None
     if resume:
@@ -189,6 +234,8 @@ def run(
             lambda p: _save_set(p, task, list(demos), score(task, demos), {"source": str(demos_path or "")}),
         )
 
+    # The Monitor CSVs, once the directory is set up (or restarted); a resumed run's go on.
+    training.log_monitors(venv, rd.root, append=ck is not None)
     metrics: list[dict[str, Any]] = []
     frontier: list[Episode]
     t_start = time.time()
@@ -197,13 +244,14 @@ def run(
     done_cycles, planned = 0, 0
     if ck is not None:
         venv, agent, tape, frontier = ck.venv, ck.agent, ck.tape, ck.frontier
-        holder.model = FeatureModel(ck.reward_model, feat, settings.offset)
+        training.set_reward_model(venv, holder, ck.reward_model, feat, settings.offset)
         metrics, wall_before, converged, done_cycles = ck.metrics, ck.wall_s, ck.converged, ck.cycle
         planned = ck.planned_steps if ck.planned_steps is not None else _planned_before(rd, lc, done_cycles)
     else:
         frontier = list(demos)
         agent = training.build_agent(task, venv, seed, str(rd.tensorboard))
-        tape = training.RewardTape(lc.replay_size if off_policy else 1, venv.num_envs)
+        # The buffer's own size: SB3 gives each of n envs replay_size / n rows.
+        tape = training.RewardTape(int(agent.replay_buffer.buffer_size) if off_policy else 1, venv.num_envs)
         if off_policy and lc.demo_buffer == "prefill":
             n = prefill(agent.replay_buffer, tape, training.episode_transitions(task, agent, venv, demos))
             log(f"replay buffer prefilled with {n} demonstration transitions")
@@ -228,8 +276,19 @@ def run(
 
     eval_env = make_env(task, seed=seed + 7919)
     first = lc.cycles + 1 if converged else done_cycles + 1
+    eval_total = len(lc.eval_seeds) * int(lc.eval_episodes)
+    now = int(agent.num_timesteps)
+    progress.plan(now + sum(schedule), now, int(lc.cycles), eval_total)
+    from ..callbacks import STLCallback
+
+    # TensorBoard: each finished episode's specs, PGA, success and environment return
+    # (STLCallback), and the learned reward's mean under its own name.
+    logged: list[Any] = [STLCallback()]
+    if task.reward.source.kind != "env":
+        logged.append(training.learned_reward_callback())
     for c in range(first, lc.cycles + 1):
         t0 = time.time()
+        progress.start_cycle(c)
         f_scores = score(task, frontier)
         graph = spec_graph(task, f_scores)
         weights = np.asarray(graph["spec_weights"])
@@ -243,12 +302,13 @@ def run(
         data = infer_rewards(task, pool, weights, rng=np.random.default_rng(seed + c), density=False)
         model_r = make_reward_model(task, seed=seed + c)
         fit = model_r.fit(feat(data.X), data.y)
-        holder.model = FeatureModel(model_r, feat, settings.offset)
+        training.set_reward_model(venv, holder, model_r, feat, settings.offset)
         relabelled = training.relabel(agent, tape, holder, settings.shaping_gamma)
         if off_policy and lc.demo_buffer == "symmetric":
             side = training.episode_transitions(task, agent, venv, pool)
             agent.replay_buffer.set_side(side, side.rewards(holder, settings.shaping_gamma))
         callbacks: list[Any] = [training.tape_callback(tape, settings.beta)] if off_policy else []
+        callbacks += [*logged, progress.callback()]
         if int(lc.curve_every) > 0:
             callbacks.append(
                 learning_curve.curve_callback(
@@ -258,21 +318,25 @@ def run(
                     lambda: wall_before + time.time() - t_start,
                     curve_envs,
                     log,
+                    progress,
                 )
             )
         steps = schedule[c - done_cycles - 1]
+        progress.phase("training")
         agent.learn(
             steps,
             reset_num_timesteps=False,
-            progress_bar=progress,
+            progress_bar=False,  # progress.py shows the whole run instead
             callback=callbacks,
             tb_log_name="alstl",
         )
         planned += steps
         act = training.policy_fn(agent, venv, deterministic=False)
-        candidate = [
-            rollout(eval_env, act, seed=seed * 100_003 + c * 1000 + k) for k in range(lc.candidate_size)
-        ]
+        progress.phase("candidate rollouts", int(lc.candidate_size))
+        candidate = []
+        for j in range(lc.candidate_size):
+            candidate.append(rollout(eval_env, act, seed=seed * 100_003 + c * 1000 + j))
+            progress.episode_done()
         c_scores = score(task, candidate)
         new_frontier, upd = update(task, frontier, f_scores, candidate, c_scores)
         converged = bool(upd["converged"])
@@ -302,6 +366,7 @@ def run(
                 agent.logger.record(f"alstl/{k}", v)
         agent.logger.dump(agent.num_timesteps)
 
+        progress.phase("checkpoint")
         fill = _cycle_writer(
             task,
             rd,
@@ -320,6 +385,21 @@ def run(
         )
         rd.commit_cycle(c, fill, {"cycle": c, "metrics": metrics, "wall_s": wall, "converged": converged})
         rd.write_metrics(metrics)
+        report.write(
+            rd,
+            task,
+            metrics,
+            {
+                **_header(task, seed, off_policy),
+                "timesteps": int(agent.num_timesteps),
+                "cycles": c,
+                "wall_s": round(wall, 1),
+                "curve": curve.rows,
+                "planned_timesteps": progress.total_steps,
+                "planned_cycles": int(lc.cycles),
+            },
+            final=False,
+        )
         w = " ".join(f"{n}={x:.2f}" for n, x in zip(task.spec_names, weights))
         log(
             f"cycle {c}/{lc.cycles}  steps {agent.num_timesteps}  PGA frontier {_fmt(f_scores.stats())}"
@@ -337,16 +417,17 @@ def run(
     for env in curve_envs.values():
         env.close()
     wall_trained = wall_before + time.time() - t_start
+    progress.phase("final evaluation", eval_total, announce=True)
     ev = evaluate.evaluate(
-        task, training.policy_fn(agent, venv, deterministic=True), lc.eval_seeds, lc.eval_episodes
+        task,
+        training.policy_fn(agent, venv, deterministic=True),
+        lc.eval_seeds,
+        lc.eval_episodes,
+        on_episode=progress.episode_done,
     )
     wall = wall_before + time.time() - t_start
     summary = {
-        "task": task.name,
-        "env": task.env.id,
-        "algo": lc.algo,
-        "her": bool(lc.her),
-        **baselines.describe(task),
+        **_header(task, seed, off_policy),
         "success_rate": ev["success_rate"],
         "spec_satisfaction": ev["spec_satisfaction"],
         "episodes": ev["episodes"],
@@ -356,9 +437,6 @@ def run(
         "demos": len(demos),
         "wall_s": round(wall, 1),
         "train_wall_s": round(wall_trained, 1),
-        "seed": seed,
-        "backend": lc.backend if off_policy else "sb3",
-        "demo_buffer": lc.demo_buffer if off_policy else "off",
         "evaluation": ev,
         "curve": curve.rows,
     }
@@ -372,11 +450,29 @@ def run(
     # Last: a summary.json for the last cycle says the run is finished (see `_finished`).
     rd.write_json(rd.root / "summary.json", summary)
     result.summary = summary
+    progress.finish(f"done: {agent.num_timesteps} steps, {last} cycles, {ev['episodes']} evaluation episodes")
     log(
         f"success {100 * ev['success_rate']:.1f}%  specs hold {100 * ev['spec_satisfaction']:.1f}%"
         f"  ({ev['episodes']} episodes)  report: {rd.root / 'report.md'}"
     )
     return result
+
+
+def _header(task: Any, seed: int, off_policy: bool) -> dict[str, Any]:
+    """What summary.json and report.md say about the run's set-up."""
+    from . import baselines
+
+    lc = task.learn
+    return {
+        "task": task.name,
+        "env": task.env.id,
+        "algo": lc.algo,
+        "her": bool(lc.her),
+        **baselines.describe(task),
+        "seed": seed,
+        "backend": lc.backend if off_policy else "sb3",
+        "demo_buffer": lc.demo_buffer if off_policy else "off",
+    }
 
 
 def remaining_schedule(cycles: int, timesteps: int, done: int, planned: int) -> list[int]:

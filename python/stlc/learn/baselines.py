@@ -282,6 +282,7 @@ def run_imitation(
     config: dict[str, Any] | None,
     task_source: str | None,
     demos_path: str | Path | None,
+    progress: Any = None,
 ) -> Any:
     """A BC / GAIL / AIRL run in an ordinary run directory (task.task, config.json,
     demos.npz, final/policy.zip, summary.json, report.md). Training is not checkpointed: a
@@ -327,8 +328,14 @@ def run_imitation(
         metrics.append({"cycle": 1, "timesteps": int(model.num_timesteps)})
         log(f"{lc.algo.upper()}: {model.num_timesteps} steps")
     log(f"evaluating: {len(lc.eval_seeds)} seeds × {lc.eval_episodes} episodes")
+    if progress is not None:
+        progress.phase("final evaluation", len(lc.eval_seeds) * int(lc.eval_episodes), announce=True)
     ev = evaluate.evaluate(
-        task, training.policy_fn(model, venv, deterministic=True), lc.eval_seeds, lc.eval_episodes
+        task,
+        training.policy_fn(model, venv, deterministic=True),
+        lc.eval_seeds,
+        lc.eval_episodes,
+        on_episode=None if progress is None else progress.episode_done,
     )
     summary = {
         "task": task.name,

@@ -101,7 +101,8 @@ def load_cycle(
         raise DamagedFile(d / "frontier_next.npz", "no episodes in it")
     venv = _read(d / "vecnormalize.pkl", lambda p: VecNormalize.load(str(p), base_venv))
     cls = training.agent_class(task)
-    agent = _read(d / "policy.zip", lambda p: cls.load(str(p), env=venv, device="cpu"))
+    device = training.device_for(task)
+    agent = _read(d / "policy.zip", lambda p: cls.load(str(p), env=venv, device=device))
     model = _read(d / "reward_model.npz", load_reward_model)
     tape = training.RewardTape(1, venv.num_envs)
     if off_policy:
@@ -122,7 +123,7 @@ def load_cycle(
                 f"goes on with an empty one, refilled for learn.learning_starts = "
                 f"{task.learn.learning_starts} steps first"
             )
-            tape = training.RewardTape(task.learn.replay_size, venv.num_envs)
+            tape = training.RewardTape(int(agent.replay_buffer.buffer_size), venv.num_envs)
     return Checkpoint(
         cycle=c,
         frontier=list(frontier),

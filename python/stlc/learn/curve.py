@@ -78,10 +78,12 @@ def curve_callback(
     wall: Callable[[], float],
     envs: dict[int, Any],
     log: Callable[[str], None] | None = None,
+    progress: Any = None,
 ) -> Any:
     """An SB3 callback adding a point to `curve` each time the step count passes a multiple
     of `learn.curve_every`. `policy()` gives the current deterministic obs -> action;
-    `wall()` the run's wall seconds so far; `envs` caches one evaluation env per seed."""
+    `wall()` the run's wall seconds so far; `envs` caches one evaluation env per seed;
+    `progress` (a progress.RunProgress) shows each point's evaluation as its own phase."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     from .evaluate import evaluate
@@ -92,7 +94,19 @@ def curve_callback(
     def point(n: int, logger: Any) -> None:
         w = wall()
         t0 = time.time()
-        ev = evaluate(task, policy(), lc.eval_seeds, lc.curve_episodes, envs=envs, explain=False)
+        if progress is not None:
+            progress.phase("curve evaluation", len(lc.eval_seeds) * int(lc.curve_episodes))
+        ev = evaluate(
+            task,
+            policy(),
+            lc.eval_seeds,
+            lc.curve_episodes,
+            envs=envs,
+            explain=False,
+            on_episode=None if progress is None else progress.episode_done,
+        )
+        if progress is not None:
+            progress.phase("training")
         row = {
             "timesteps": n,
             "wall_s": round(w, 1),
@@ -173,7 +187,7 @@ def plot(path: Path, task_name: str, rows: Sequence[dict[str, Any]], final: dict
     axes[0].legend(fontsize=8)
     fig.suptitle(f"{task_name}: deterministic policy on the evaluation seeds")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from .report import save_png
+
+    save_png(fig, path)
     return True

@@ -129,6 +129,7 @@ def generate_demos(
     expert_steps: int | None = None,
     progress: bool | Callable[[str], None] = False,
     max_tries: int | None = None,
+    on_demo: Callable[[int], None] | None = None,
 ) -> tuple[list[Episode], dict[str, Any]]:
     """Demonstrations for `task`: exactly `successful` of `count` succeed.
 
@@ -145,7 +146,8 @@ def generate_demos(
     the episodes (successes first) and the provenance that `write_demos` stores.
 
     `progress`: True prints a line per demo (`demo_line`), per retry and for the RL
-    expert's training to stderr; a callable gets those lines instead."""
+    expert's training to stderr; a callable gets those lines instead. `on_demo(n)` is
+    called each time the n-th demonstration is made (a run's progress display)."""
     say = _reporter(progress)
     cfg = task.demos
     given = cfg.source if source is None else source
@@ -232,6 +234,8 @@ def generate_demos(
             }
             episodes.append(ep)
             say(demo_line(len(episodes) - 1, ep))
+            if on_demo is not None:
+                on_demo(len(episodes))
     finally:
         env.close()
     seconds = time.perf_counter() - start

@@ -35,12 +35,14 @@ def evaluate(
     episodes: int,
     envs: dict[int, Any] | None = None,
     explain: bool = True,
+    on_episode: Any = None,
 ) -> dict[str, Any]:
     """Success and spec satisfaction of `policy` (obs -> action). For each seed s the env
     is built with `env_seed(s)` and the first reset is seeded with it; the later resets
     follow from it (reproducible per seed, disjoint from the training seeds). `envs`, when
     given, keeps one env per seed for the next call (a learning curve evaluates many
-    times; robosuite takes seconds to build an env), and the caller closes them."""
+    times; robosuite takes seconds to build an env), and the caller closes them.
+    `on_episode()`, when given, is called after each episode (a progress display)."""
     per_seed = []
     all_eps: list[Episode] = []
     for s in seeds:
@@ -50,7 +52,11 @@ def evaluate(
             env = make_env(task, seed=es)
             if envs is not None:
                 envs[int(s)] = env
-        eps = [rollout(env, policy, seed=es if j == 0 else None, record_obs=False) for j in range(episodes)]
+        eps = []
+        for j in range(episodes):
+            eps.append(rollout(env, policy, seed=es if j == 0 else None, record_obs=False))
+            if on_episode is not None:
+                on_episode()
         if envs is None:
             env.close()
         sc = score(task, eps)

@@ -1,5 +1,10 @@
 """Plots like the paper's figures (PGA statistics, spec weights, success rate and episode
-length over cycles) and `report.md`, which shows them."""
+length over cycles) and `report.md`, which shows them.
+
+A run writes both after every cycle (`final=False`: the cycles so far and the learning
+curve, no evaluation yet), so that a reader of a long run sees them grow, and once more at
+the end with the evaluation. Every file is replaced atomically (written beside and
+renamed), so a reader never sees half a report or half a PNG."""
 
 from __future__ import annotations
 
@@ -29,8 +34,7 @@ def plot_cycles(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]]) -> 
         for ax in fig.axes:
             ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         fig.tight_layout()
-        fig.savefig(rd.plots / name, dpi=110)
-        plt.close(fig)
+        save_png(fig, rd.plots / name)
         out.append(name)
 
     fig, ax = plt.subplots(figsize=(6, 3.4))
@@ -73,26 +77,97 @@ def plot_cycles(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]]) -> 
     return out
 
 
-def write(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]], summary: Mapping[str, Any]) -> None:
+def save_png(fig: Any, path: Any) -> None:
+    """`fig` as a PNG at `path`, atomically (a report being read is never half drawn)."""
+    import matplotlib.pyplot as plt
+
+    from .episode import write_atomic
+
+    write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110))
+    plt.close(fig)
+
+
+def write(
+    rd: RunDir,
+    task: Any,
+    metrics: Sequence[Mapping[str, Any]],
+    summary: Mapping[str, Any],
+    *,
+    final: bool = True,
+) -> None:
+    """report.md and its plots. `final=False`: the run so far, after a cycle; `summary`
+    then has the run's header fields (algo, her, timesteps, cycles, wall_s, seed, curve)
+    and `planned_timesteps` / `planned_cycles`, and no evaluation."""
     from . import curve as learning_curve
 
     plots = plot_cycles(rd, task, metrics) if metrics else []
     ev = summary.get("evaluation", {})
     points = list(summary.get("curve", []))
-    final = {
-        "timesteps": summary["timesteps"],
-        "wall_s": summary.get("train_wall_s", summary["wall_s"]),
-        "success_rate": summary["success_rate"],
-        "episodes": summary["episodes"],
-    }
-    has_curve = learning_curve.plot(rd.plots / "curve.png", task.name, points, final)
+    last = (
+        {
+            "timesteps": summary["timesteps"],
+            "wall_s": summary.get("train_wall_s", summary["wall_s"]),
+            "success_rate": summary["success_rate"],
+            "episodes": summary["episodes"],
+        }
+        if final
+        else None
+    )
+    has_curve = learning_curve.plot(rd.plots / "curve.png", task.name, points, last)
+    algo = f"{summary['algo'].upper()}{' + HER' if summary.get('her') else ''}"
+    if final:
+        size = f"{summary['timesteps']} steps in {summary['cycles']} cycles"
+    else:
+        size = (
+            f"{summary['timesteps']} of {summary['planned_timesteps']} steps in {summary['cycles']} of "
+            f"{summary['planned_cycles']} cycles so far"
+        )
     lines = [
-        f"# {task.name}: {summary.get('method', 'AL-STL')} run",
+        f"# {task.name}: {summary.get('method', 'AL-STL')} run{'' if final else ' (in progress)'}",
         "",
-        f"Environment `{task.env.id}` ({task.env.kind}), {summary['algo'].upper()}"
-        f"{' + HER' if summary.get('her') else ''}, {summary['timesteps']} steps in "
-        f"{summary['cycles']} cycles, {summary['wall_s']} s wall time, seed {summary['seed']}.",
+        f"Environment `{task.env.id}` ({task.env.kind}), {algo}, {size}, {summary['wall_s']} s wall time, "
+        f"seed {summary['seed']}.",
         "",
+    ]
+    if not final:
+        lines += [
+            "This report is rewritten after every cycle; the evaluation of the final policy "
+            "comes when the run ends.",
+        ]
+    else:
+        lines += _evaluation(task, summary, ev)
+    if has_curve:
+        how = [f"every {task.learn.curve_every} steps"] if points else []
+        how += ["the star is the final evaluation"] if final else []
+        lines += [
+            "",
+            "## Learning curve",
+            "",
+            "The deterministic policy on the evaluation seeds during training "
+            f"({', '.join(how)}); `curve.csv` has the points.",
+            "",
+            "![curve](plots/curve.png)",
+            "",
+        ]
+        if points:
+            lines += ["| steps | wall s | success | specs hold |", "|---|---|---|---|"]
+            for r in points:
+                ok, hold = 100 * float(r["success_rate"]), 100 * float(r["spec_satisfaction"])
+                lines.append(
+                    f"| {int(r['timesteps'])} | {float(r['wall_s']):.0f} | {ok:.0f} % | {hold:.0f} % |"
+                )
+    lines.append("")
+    # Filled when the evaluation kept its failed episodes' explanations (learn/explain.py).
+    lines += failure_section(ev.get("failures", []))
+    lines += _cycles(task, metrics, plots)
+    text = "\n".join(lines)
+    from .episode import write_atomic
+
+    write_atomic(rd.root / "report.md", lambda f: f.write(text), mode="w")
+
+
+def _evaluation(task: Any, summary: Mapping[str, Any], ev: Mapping[str, Any]) -> list[str]:
+    lines = [
         "## Evaluation",
         "",
         f"- success rate (the environment's criterion): **{100 * summary['success_rate']:.1f} %** over "
@@ -113,28 +188,11 @@ def write(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]], summary: 
             f"| {p['seed']} | {100 * p['success_rate']:.0f} % | {100 * p['spec_satisfaction']:.0f} % "
             f"| {p['mean_length']:.1f} |"
         )
-    if has_curve:
-        lines += [
-            "",
-            "## Learning curve",
-            "",
-            "The deterministic policy on the evaluation seeds during training "
-            f"({'every ' + str(task.learn.curve_every) + ' steps, ' if points else ''}the star is the final "
-            "evaluation); `curve.csv` has the points.",
-            "",
-            "![curve](plots/curve.png)",
-            "",
-        ]
-        if points:
-            lines += ["| steps | wall s | success | specs hold |", "|---|---|---|---|"]
-            for r in points:
-                ok, hold = 100 * float(r["success_rate"]), 100 * float(r["spec_satisfaction"])
-                lines.append(
-                    f"| {int(r['timesteps'])} | {float(r['wall_s']):.0f} | {ok:.0f} % | {hold:.0f} % |"
-                )
-    lines.append("")
-    # Filled when the evaluation kept its failed episodes' explanations (learn/explain.py).
-    lines += failure_section(ev.get("failures", []))
+    return lines
+
+
+def _cycles(task: Any, metrics: Sequence[Mapping[str, Any]], plots: Sequence[str]) -> list[str]:
+    lines: list[str] = []
     lines += ["## Cycles", ""]
     for name in plots:
         lines += [f"![{name[:-4]}](plots/{name})", ""]
@@ -155,10 +213,9 @@ def write(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]], summary: 
     lines += [
         "",
         "Files: `metrics.csv` (per cycle), `summary.json`, `cycles/cycle_NNN/` (reward model, policy, "
-        "frontier and candidate with PGAs, PeGLearn graph), `tb/` (TensorBoard: `tensorboard --logdir tb`).",
+        "frontier and candidate with PGAs, PeGLearn graph), `monitor/` (one Monitor CSV per training env: "
+        "`r` is the learned reward the policy was trained on, `env_return` the environment's own, logged "
+        "only), `tb/` (TensorBoard: `tensorboard --logdir tb`).",
         "",
     ]
-    text = "\n".join(lines)
-    from .episode import write_atomic
-
-    write_atomic(rd.root / "report.md", lambda f: f.write(text), mode="w")
+    return lines

@@ -11,8 +11,10 @@
     DIR/state.json           the last finished cycle (written after its directory, atomically)
     DIR/metrics.csv          one row per cycle
     DIR/tb/                  TensorBoard logs
+    DIR/monitor/             one SB3 Monitor CSV per training env (train_<i>.monitor.csv)
     DIR/damaged/cycle_NNN/   a cycle set aside by --resume because a file of it was unreadable
-    DIR/final/, DIR/plots/*.png, DIR/report.md, DIR/summary.json   after the last cycle
+    DIR/plots/*.png, DIR/report.md   after every cycle (the evaluation added at the end)
+    DIR/final/, DIR/summary.json     after the last cycle
 
 A new run writes task.task and the demonstrations first and config.json last, so a
 directory with config.json has everything a run starts from. A cycle is committed as one
@@ -171,7 +173,7 @@ class RunDir:
     def restart(self) -> None:
         """Remove what an earlier attempt left beyond the set-up (cycles, state, results),
         for a run that starts over from its saved task and demonstrations."""
-        for name in ("cycles", "checkpoint", "final", "plots"):
+        for name in ("cycles", "checkpoint", "final", "plots", "monitor"):
             shutil.rmtree(self.root / name, ignore_errors=True)
         for name in ("state.json", "metrics.csv", "summary.json", "report.md"):
             (self.root / name).unlink(missing_ok=True)

@@ -19,11 +19,12 @@ the bonus is kept as it was.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from ..envs import make as make_task_env
@@ -169,15 +170,97 @@ def goal_reward(holder: RewardHolder, task: Any, shaping_gamma: float | None) ->
     return compute
 
 
-def make_train_env(task: Any, seed: int, holder: RewardHolder, settings: EnvSettings) -> Any:
-    from stable_baselines3.common.monitor import Monitor
+class EnvReturn(gym.Wrapper[Any, Any, Any, Any]):
+    """Puts the episode's sum of the environment's own reward in the last step's info
+    (`env_return`), for the Monitor CSV and TensorBoard. It sits right on the task's env,
+    inside `LearnedReward`, so what it sums is the environment's reward whatever the
+    policy is trained on; nothing reads it but the logs."""
 
+    def __init__(self, env: Any) -> None:
+        super().__init__(env)
+        self._sum = 0.0
+
+    def reset(self, **kwargs: Any) -> Any:
+        self._sum = 0.0
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> Any:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._sum += float(reward)
+        if terminated or truncated:
+            info["env_return"] = self._sum
+        return obs, reward, terminated, truncated, info
+
+
+MONITOR_DIR = "monitor"
+
+
+def monitor_class() -> Any:
+    from stable_baselines3.common.monitor import Monitor, ResultsWriter
+
+    class RunMonitor(Monitor):  # type: ignore[misc]
+        """SB3's Monitor, whose CSV is opened once the run directory is known (`log_to`,
+        reachable through `VecEnv.env_method` in a worker process too)."""
+
+        #: Set by `make_train_env`: the reward this env's `LearnedReward` reads, and the
+        #: task, for `load_reward` in a worker process.
+        reward_holder: Any = None
+        reward_task: Any = None
+
+        def load_reward(self, blob: bytes, offset: float) -> None:
+            """The reward model refitted in the run's process (a saved model's bytes),
+            for an env in a worker process, whose `RewardHolder` is its own copy."""
+            import tempfile
+
+            from .features import FeatureModel, Featurizer
+            from .reward import load_reward_model
+
+            with tempfile.TemporaryDirectory() as d:
+                path = Path(d) / "reward_model.npz"
+                path.write_bytes(blob)
+                model = load_reward_model(path)
+            self.reward_holder.model = FeatureModel(model, Featurizer(self.reward_task), offset)
+
+        def log_to(self, filename: str, append: bool) -> None:
+            if self.results_writer is not None:
+                self.results_writer.close()
+            path = Path(filename + ".monitor.csv")
+            self.results_writer = ResultsWriter(
+                filename,
+                header={"t_start": self.t_start, "env_id": str(getattr(self.env.spec, "id", None))},
+                extra_keys=self.reset_keywords + self.info_keywords,
+                # A resumed run goes on in the file it began (rows of a cycle a kill lost
+                # included: `t` says when each episode ended).
+                override_existing=not (append and path.is_file()),
+            )
+
+    return RunMonitor
+
+
+def monitor_keywords(task: Any) -> tuple[str, ...]:
+    """The Monitor CSV's columns beyond SB3's `r` (the return of the reward the policy is
+    trained on: the learned one, or the environment's for `reward.source = env_*`), `l`
+    and `t`: the environment's success and own return, and each spec's robustness."""
+    specs = list(task.spec_names)
+    return (
+        "is_success",
+        "env_return",
+        *(f"stl/{s}" for s in specs),
+        *(f"stl/{s}/normalized" for s in specs),
+        "stl_pga",
+    )
+
+
+def make_train_env(task: Any, seed: int, holder: RewardHolder, settings: EnvSettings) -> Any:
     from .baselines import env_reward_env
 
+    monitor = monitor_class()
     if task.reward.source.kind == "env":
-        # The RL baseline: the environment's own reward and termination, nothing added.
-        return Monitor(env_reward_env(task, seed), info_keywords=("is_success",))
-    env: Any = make_task_env(task, seed=seed)
+        # The RL baseline: the environment's own reward and termination, nothing added
+        # (the recorder only puts the specs' values in info, for the logs).
+        base = SignalRecorder(EnvReturn(env_reward_env(task, seed)), task, online=False)
+        return monitor(base, info_keywords=monitor_keywords(task))  # no reward model to share
+    env: Any = EnvReturn(make_task_env(task, seed=seed))
     env = SignalRecorder(env, task, online=False)
     env = LearnedReward(
         env,
@@ -188,24 +271,51 @@ def make_train_env(task: Any, seed: int, holder: RewardHolder, settings: EnvSett
         inputs=list(task.reward.inputs),
         shaping_gamma=settings.shaping_gamma,
     )
-    return Monitor(env, info_keywords=("is_success",))
+    m = monitor(env, info_keywords=monitor_keywords(task))
+    m.reward_holder, m.reward_task = holder, task
+    return m
+
+
+def log_monitors(venv: Any, root: Path, append: bool) -> None:
+    """Open each training env's Monitor CSV, `root/monitor/train_<i>.monitor.csv`."""
+    for i in range(int(venv.num_envs)):
+        venv.env_method("log_to", str(root / MONITOR_DIR / f"train_{i}"), append, indices=[i])
 
 
 def n_envs_for(task: Any) -> int:
-    # On-policy methods learn from short rollouts of several envs (SB3's usual setting);
-    # off-policy ones take one env (the paper's setting, and HER's simplest).
-    return 1 if is_off_policy(task.learn.algo) else 8
+    """`learn.n_envs`. Its default (the checker's): on-policy methods learn from short
+    rollouts of 8 envs (SB3's usual setting), off-policy ones take one env (the paper's
+    setting)."""
+    n = getattr(task.learn, "n_envs", None)
+    return int(n) if n is not None else (1 if is_off_policy(task.learn.algo) else 8)
+
+
+def in_workers(task: Any) -> bool:
+    """Whether the training envs step in worker processes (SubprocVecEnv): for more than
+    one env, except FrozenLake's (gymnasium toy text), whose step costs microseconds,
+    less than a round trip to a worker."""
+    return n_envs_for(task) > 1 and task.env.kind != "gymnasium"
+
+
+def _worker_env(task: Any, seed: int, holder: RewardHolder, settings: EnvSettings) -> Any:
+    # A worker process gets the run's thread setting (torch would take every core).
+    use_threads(int(task.learn.threads))
+    return make_train_env(task, seed, holder, settings)
 
 
 def build_vec_env(task: Any, seed: int, holder: RewardHolder) -> Any:
     """The vectorised, normalised training env."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
     settings = reward_settings(task)
-    fns: list[Any] = [
-        (lambda i=i: make_train_env(task, seed + 1000 * i, holder, settings)) for i in range(n_envs_for(task))
-    ]
-    venv = DummyVecEnv(fns)
+    n = n_envs_for(task)
+    make = _worker_env if in_workers(task) else make_train_env
+
+    def env_fn(i: int) -> Callable[[], Any]:
+        return lambda: make(task, seed + 1000 * i, holder, settings)
+
+    fns = [env_fn(i) for i in range(n)]
+    venv: Any = SubprocVecEnv(fns) if in_workers(task) else DummyVecEnv(fns)
     venv.seed(seed)
     discrete_obs = task.env.kind == "gymnasium"
     return VecNormalize(
@@ -214,6 +324,43 @@ def build_vec_env(task: Any, seed: int, holder: RewardHolder) -> Any:
         norm_reward=bool(task.learn.normalize_reward),
         gamma=float(task.learn.gamma),
     )
+
+
+def set_reward_model(venv: Any, holder: RewardHolder, model: Any, feat: Any, offset: float) -> None:
+    """Make `model` (a fitted RewardModel) the training envs' reward: the run's holder,
+    and the holders of envs in worker processes (their own copies) through `load_reward`."""
+    import tempfile
+
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from .features import FeatureModel
+
+    holder.model = FeatureModel(model, feat, offset)
+    if holder.constant or not isinstance(getattr(venv, "venv", venv), SubprocVecEnv):
+        return
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "reward_model.npz"
+        model.save(path)
+        blob = path.read_bytes()
+    venv.env_method("load_reward", blob, float(offset))
+
+
+def device_for(task: Any) -> str:
+    """torch's device for the policy (`learn.device`); ValueError naming the setting when
+    it asks for a GPU that torch does not see."""
+    want = str(getattr(task.learn, "device", "cpu"))
+    if want == "cpu" or getattr(task.learn, "backend", "sb3") == "sbx":
+        return "cpu"
+    import torch
+
+    if torch.cuda.is_available():
+        return "cuda"
+    if want == "cuda":
+        raise ValueError(
+            "learn.device = cuda, but torch sees no CUDA device (torch.cuda.is_available() is false): "
+            "use learn.device = cpu or auto"
+        )
+    return "cpu"
 
 
 def use_threads(n: int) -> None:
@@ -263,7 +410,7 @@ def build_agent(task: Any, venv: Any, seed: int, tensorboard: str | None) -> Any
         "seed": seed,
         "verbose": 0,
         "tensorboard_log": tensorboard,
-        "device": "cpu",
+        "device": device_for(task),
     }
     net = list(lc.net)
     if is_off_policy(algo):
@@ -302,7 +449,13 @@ def time_limit(venv: Any) -> int | None:
     """The episode time limit of the first training env (its TimeLimit wrapper)."""
     from gymnasium.wrappers import TimeLimit
 
-    env: Any = venv.venv.envs[0] if hasattr(venv, "venv") else venv.envs[0]
+    base = getattr(venv, "venv", venv)
+    if not hasattr(base, "envs"):  # worker processes: ask the first env
+        try:
+            return int(base.get_attr("_max_episode_steps", indices=[0])[0])
+        except AttributeError:
+            return None
+    env: Any = base.envs[0]
     while env is not None:
         if isinstance(env, TimeLimit):
             return int(env._max_episode_steps)
@@ -385,6 +538,25 @@ def tape_callback(tape: RewardTape, beta: float) -> Any:
             return True
 
     return Tape()
+
+
+def learned_reward_callback() -> Any:
+    """Logs `rollout/learned_reward_mean` beside SB3's `rollout/ep_rew_mean`: the same
+    number (the mean Monitor return of the last 100 episodes), named for what it is in
+    an AL-STL run, the return of the learned reward (plus the PGA end bonus) the policy is
+    trained on. The environment's own return is `episode/env_return` (STLCallback)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class LearnedRewardMean(BaseCallback):  # type: ignore[misc]
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_end(self) -> None:
+            buf = getattr(self.model, "ep_info_buffer", None)
+            if buf:
+                self.logger.record("rollout/learned_reward_mean", float(np.mean([e["r"] for e in buf])))
+
+    return LearnedRewardMean()
 
 
 def relabel(model: Any, tape: RewardTape, holder: RewardHolder, shaping_gamma: float | None) -> int:
