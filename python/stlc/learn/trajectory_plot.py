@@ -142,9 +142,10 @@ def plot(
         f"{task.name}: evaluation seed {replayed.seed}, episode {replayed.index} (success {ok})", fontsize=10
     )
     fig.tight_layout()
+    from .report import save_png  # atomic, like every plot of the run
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_png(fig, path)
     return True
 
 
