@@ -18,7 +18,6 @@ import re
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,21 +26,13 @@ import numpy as np
 from .checkpoint import committed_state, load_latest
 from .episode import Episode, rollout, save_episodes
 from .features import Featurizer
-from .frontier import Scores, score, spec_graph, update
+from .frontier import Scores, save_scored, score, spec_graph, update
 from .progress import RunProgress, mode_for
-from .rundir import DamagedFile, RunDir, RunDirError
+from .rundir import DamagedFile, RunDir, RunDirError, RunResult
 
 __all__ = ["RunResult", "run"]
 
 Log = Callable[[str], None]
-
-
-@dataclass
-class RunResult:
-    out: Path
-    cycles_done: int
-    metrics: list[dict[str, Any]] = field(default_factory=list)
-    summary: dict[str, Any] = field(default_factory=dict)
 
 
 def split_timesteps(total: int, cycles: int) -> list[int]:
@@ -63,17 +54,6 @@ def _fingerprint(ep: Episode) -> bytes:
 
 def _fmt(stats: dict[str, float]) -> str:
     return f"{stats['min']:+.2f}/{stats['mean']:+.2f}/{stats['max']:+.2f}"
-
-
-def _save_set(path: Path, task: Any, episodes: Sequence[Episode], s: Scores, extra: dict[str, Any]) -> None:
-    for ep, raw, norm, p in zip(episodes, s.raw, s.normalized, s.pga):
-        ep.meta = {
-            **ep.meta,
-            "robustness": dict(zip(task.spec_names, raw.tolist())),
-            "normalized": dict(zip(task.spec_names, norm.tolist())),
-            "pga": float(p),
-        }
-    save_episodes(path, episodes, {"task": task.name, **extra})
 
 
 def _cycle_writer(
@@ -101,8 +81,8 @@ def _cycle_writer(
         if off_policy:
             agent.save_replay_buffer(str(d / "replay.pkl"))
             tape.save(d / "tape.npz")
-        _save_set(d / "frontier.npz", task, frontier[0], frontier[1], {"cycle": c, "role": "frontier"})
-        _save_set(d / "candidate.npz", task, candidate[0], candidate[1], {"cycle": c, "role": "candidate"})
+        save_scored(d / "frontier.npz", task, frontier[0], frontier[1], {"cycle": c, "role": "frontier"})
+        save_scored(d / "candidate.npz", task, candidate[0], candidate[1], {"cycle": c, "role": "candidate"})
         save_episodes(d / "frontier_next.npz", new_frontier, {"cycle": c, "role": "frontier after update"})
         rd.write_json(d / "graph.json", graph)
         rd.write_json(d / "cycle.json", record)
@@ -175,7 +155,7 @@ def _run(
     resume_overrides: Sequence[str],
     warn: Log,
 ) -> RunResult:
-    from . import baselines, evaluate, report, training
+    from . import baselines, evaluate, methods, report, training
     from . import curve as learning_curve
     from .buffers import prefill
     from .reward import infer_rewards, make_reward_model
@@ -189,7 +169,7 @@ def _run(
     training.use_threads(int(lc.threads))
     training.device_for(task)  # a GPU torch cannot see: said before anything is written
     seed = int(lc.seed if seed is None else seed)
-    if lc.algo in baselines.IMITATION:  # BC, GAIL, AIRL: no AL-STL cycles (baselines.py)
+    if lc.algo in methods.IMITATION:  # BC, GAIL, AIRL: no AL-STL cycles (baselines.py)
         return baselines.run_imitation(
             task,
             rd,
@@ -231,7 +211,9 @@ def _run(
         rd.setup(
             task_source,
             doc,
-            lambda p: _save_set(p, task, list(demos), score(task, demos), {"source": str(demos_path or "")}),
+            lambda p: save_scored(
+                p, task, list(demos), score(task, demos), {"source": str(demos_path or "")}
+            ),  # noqa: E501
         )
 
     # The Monitor CSVs, once the directory is set up (or restarted); a resumed run's go on.
@@ -460,7 +442,7 @@ def _run(
 
 def _header(task: Any, seed: int, off_policy: bool) -> dict[str, Any]:
     """What summary.json and report.md say about the run's set-up."""
-    from . import baselines
+    from . import methods
 
     lc = task.learn
     return {
@@ -468,7 +450,7 @@ def _header(task: Any, seed: int, off_policy: bool) -> dict[str, Any]:
         "env": task.env.id,
         "algo": lc.algo,
         "her": bool(lc.her),
-        **baselines.describe(task),
+        **methods.describe(task),
         "seed": seed,
         "backend": lc.backend if off_policy else "sb3",
         "demo_buffer": lc.demo_buffer if off_policy else "off",

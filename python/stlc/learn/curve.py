@@ -187,7 +187,7 @@ def plot(path: Path, task_name: str, rows: Sequence[dict[str, Any]], final: dict
     axes[0].legend(fontsize=8)
     fig.suptitle(f"{task_name}: deterministic policy on the evaluation seeds")
     fig.tight_layout()
-    from .report import save_png
+    from .plotting import save_png
 
     save_png(fig, path)
     return True

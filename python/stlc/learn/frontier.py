@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 
 from .. import peglearn, pga, update_frontier
-from .episode import Episode, signals_of
+from .episode import Episode, save_episodes, signals_of
 
-__all__ = ["Scores", "score", "update"]
+__all__ = ["Scores", "save_scored", "score", "update"]
 
 
 @dataclass
@@ -80,3 +80,17 @@ def update(
     )
     pool = [*frontier, *candidate]
     return [pool[i] for i in u["selected"]], u
+
+
+def save_scored(path: Any, task: Any, episodes: Sequence[Episode], s: Scores, extra: dict[str, Any]) -> None:
+    """Save a scored set (frontier, candidates, demonstrations) with each episode's
+    robustness, normalised robustness and PGA in its `meta`, and `extra` in the
+    provenance."""
+    for ep, raw, norm, p in zip(episodes, s.raw, s.normalized, s.pga):
+        ep.meta = {
+            **ep.meta,
+            "robustness": dict(zip(task.spec_names, raw.tolist())),
+            "normalized": dict(zip(task.spec_names, norm.tolist())),
+            "pga": float(p),
+        }
+    save_episodes(path, episodes, {"task": task.name, **extra})

@@ -13,6 +13,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from .explain import failure_section
+from .plotting import save_png
 from .rundir import RunDir
 from .trajectory_plot import section as trajectory_section
 
@@ -77,16 +78,6 @@ def plot_cycles(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]]) -> 
     fig.suptitle(f"{task.name}: candidate rollouts")
     save(fig, "success.png")
     return out
-
-
-def save_png(fig: Any, path: Any) -> None:
-    """`fig` as a PNG at `path`, atomically (a report being read is never half drawn)."""
-    import matplotlib.pyplot as plt
-
-    from .episode import write_atomic
-
-    write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110))
-    plt.close(fig)
 
 
 def write(

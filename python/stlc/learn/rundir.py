@@ -40,12 +40,25 @@ import os
 import re
 import shutil
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from .episode import write_atomic
 
-__all__ = ["DamagedFile", "RunDir", "RunDirError"]
+__all__ = ["DamagedFile", "RunDir", "RunDirError", "RunResult"]
+
+
+@dataclass
+class RunResult:
+    """What a finished (or resumed-and-finished) run returns: its directory, the cycles
+    done, the metrics rows and the summary."""
+
+    out: Path
+    cycles_done: int
+    metrics: list[dict[str, Any]] = field(default_factory=list)
+    summary: dict[str, Any] = field(default_factory=dict)
+
 
 CRASH_ENV = "STLC_LEARN_CRASH_AT"
 BUFFER_FILES = ("replay.pkl", "tape.npz")

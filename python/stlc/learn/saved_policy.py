@@ -66,7 +66,7 @@ def open_run(root: str | Path, task: Any = None) -> tuple[RunDir, Any]:
 
 
 def _imitation(task: Any) -> bool:
-    from .baselines import IMITATION
+    from .methods import IMITATION
 
     return bool(task.learn.algo in IMITATION)
 

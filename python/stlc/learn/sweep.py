@@ -29,7 +29,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .trials import Trial, finished, run_trial
+from .trials import Trial, finished, plan_trials, run_trial
 
 __all__ = ["main_sweep", "plan_trials"]
 
@@ -71,28 +71,18 @@ def check_variants(
 ) -> list[Any]:
     """Each variant's task (CompileError as `--set` gives it; ValueError when its baseline
     cannot run on the task), before anything starts."""
-    from . import baselines
-    from .__main__ import load_task
+    from . import methods
+    from .run_inputs import load_task
 
     tasks = []
     for name, overrides in variants:
         task = load_task(task_file, [*sets, *overrides])
         try:
-            baselines.check(task)
+            methods.check(task)
         except ValueError as e:
             raise SweepError(f"--variant {name}: {e}") from None
         tasks.append(task)
     return tasks
-
-
-def plan_trials(
-    root: Path, seeds: Sequence[int], sets: Sequence[str], variants: Sequence[tuple[str, list[str]]]
-) -> list[Trial]:
-    return [
-        Trial(name, int(s), (*sets, *overrides), str(root / "trials" / name / f"seed{s}"))
-        for name, overrides in variants
-        for s in seeds
-    ]
 
 
 def _plan_doc(
@@ -206,7 +196,7 @@ def _dur(s: float) -> str:
 
 def main_sweep(argv: Sequence[str]) -> int:
     from . import sweep_report
-    from .__main__ import _demos_for
+    from .run_inputs import _demos_for
     from .writable import check_dir
 
     args = _parse(argv)

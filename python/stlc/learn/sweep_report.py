@@ -155,7 +155,7 @@ def write(
 
 def rebuild(root: Path) -> dict[str, Any]:
     """sweep.json / sweep.md of an existing sweep directory from its plan and run dirs."""
-    from .sweep import plan_trials
+    from .trials import plan_trials
 
     plan = json.loads((root / "plan.json").read_text())
     variants = [(v["name"], list(v["overrides"])) for v in plan["variants"]]

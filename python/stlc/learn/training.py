@@ -63,7 +63,7 @@ class RewardHolder:
 
     @classmethod
     def for_task(cls, task: Any) -> RewardHolder:
-        from .baselines import learns_reward
+        from .methods import learns_reward
 
         return cls(constant=not learns_reward(task))
 
@@ -252,7 +252,7 @@ def monitor_keywords(task: Any) -> tuple[str, ...]:
 
 
 def make_train_env(task: Any, seed: int, holder: RewardHolder, settings: EnvSettings) -> Any:
-    from .baselines import env_reward_env
+    from .methods import env_reward_env
 
     monitor = monitor_class()
     if task.reward.source.kind == "env":

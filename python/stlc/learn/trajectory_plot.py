@@ -142,7 +142,7 @@ def plot(
         f"{task.name}: evaluation seed {replayed.seed}, episode {replayed.index} (success {ok})", fontsize=10
     )
     fig.tight_layout()
-    from .report import save_png  # atomic, like every plot of the run
+    from .plotting import save_png  # atomic, like every plot of the run
 
     path.parent.mkdir(parents=True, exist_ok=True)
     save_png(fig, path)

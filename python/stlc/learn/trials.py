@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -142,3 +143,13 @@ def trial_record(trial: Trial, result: dict[str, Any] | None = None) -> dict[str
             )
         rec["curve"] = curve
     return rec
+
+
+def plan_trials(
+    root: Path, seeds: Sequence[int], sets: Sequence[str], variants: Sequence[tuple[str, list[str]]]
+) -> list[Trial]:
+    return [
+        Trial(name, int(s), (*sets, *overrides), str(root / "trials" / name / f"seed{s}"))
+        for name, overrides in variants
+        for s in seeds
+    ]
