@@ -25,7 +25,8 @@ def table(md: str) -> str:
         for ln in md.splitlines()
         if ln.startswith("|") or ln.startswith("![") or ln.startswith("Not finished")
     ]
-    return "\n".join(keep)
+    # A blank line ends the table before the plot (else markdown reads it as a row).
+    return "\n".join(f"\n{ln}" if ln.startswith("![") else ln for ln in keep)
 
 
 def main(sweeps: Path) -> int:
