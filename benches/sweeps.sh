@@ -46,6 +46,13 @@ reach() {
   printf "%s\n" --variant "replace:learn.frontier=replace"
   printf "%s\n" --variant "bc:learn.algo=bc,learn.her=false"
 }
+# Door and Pick-and-Place put the demonstrations in the replay buffer; the environment-
+# reward baseline cannot (they carry no environment reward: E0069), so it is plain TQC.
+robot() {
+  common
+  printf "%s\n" --variant "env_dense:reward.source=env_dense,learn.demo_buffer=off"
+  printf "%s\n" --variant "no_demo_buffer:learn.demo_buffer=off"
+}
 sweep() {
   local name=$1 task=$2 variants=$3; shift 3
   local out="sweeps/results/$name" args=()
@@ -61,8 +68,8 @@ one() {
     frozenlake8x8_small) sweep frozenlake8x8_small tasks/frozenlake8x8.task lake --set learn.timesteps=20000 --set learn.cycles=2 ;;
     panda_reach) sweep panda_reach tasks/panda_reach.task reach --set learn.timesteps=10000 ;;
     panda_reach_small) sweep panda_reach_small tasks/panda_reach.task reach --set learn.timesteps=2000 --set learn.cycles=2 ;;
-    door) sweep door tasks/door.task common ;;
-    pick_place) sweep pick_place tasks/pick_place.task common ;;
+    door) sweep door tasks/door.task robot ;;
+    pick_place) sweep pick_place tasks/pick_place.task robot ;;
     *) echo "unknown sweep $1" >&2; exit 2 ;;
   esac
 }

@@ -289,6 +289,12 @@ def test_device_and_n_envs_are_checked() -> None:
     assert c == "E0069" and "`demo_buffer = prefill` needs one training env" in m
     (c, m), *_ = codes(REACH, "learn.device=cuda", "learn.backend=sbx")
     assert c == "E0069" and "JAX" in m
+    # The environment-reward baseline keeps the demonstrations out of the replay buffer:
+    # they were recorded without the environment's reward.
+    (c, m), *_ = codes(REACH, "reward.source=env_dense", "learn.demo_buffer=symmetric")
+    assert c == "E0069" and "reward.source = env_dense" in m
+    ok = stlc.load(REACH, overrides=["reward.source=env_dense", "learn.demo_buffer=off"])  # type: ignore[call-arg]
+    assert ok.learn.demo_buffer == "off"
 
 
 def test_a_gpu_torch_cannot_see_is_one_line(tmp_path: Path, capsys: Any) -> None:

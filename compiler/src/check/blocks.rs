@@ -290,7 +290,12 @@ impl BlockChecker<'_> {
         crate::bindings::fields_read_by(self.signals, env)
     }
 
-    pub fn learn(&mut self, b: &Block, demos: Option<&DemosConfig>) -> Option<LearnConfig> {
+    pub fn learn(
+        &mut self,
+        b: &Block,
+        demos: Option<&DemosConfig>,
+        reward: Option<&RewardConfig>,
+    ) -> Option<LearnConfig> {
         let s = config::check_entries(
             &b.entries,
             config::LEARN_KEYS,
@@ -417,6 +422,33 @@ impl BlockChecker<'_> {
                     .with_label("not used by SBX")
                     .with_secondary(s["backend"].span, "JAX picks its own device")
                     .with_hint("remove `device`, or use `backend = sb3`"),
+                );
+            }
+        }
+        // The demonstrations were recorded without the environment's reward, so under an
+        // environment-reward baseline they could only enter the buffer with a made-up one
+        // (0 at every step, against the env's dense reward on the policy's own steps).
+        if let (Some(d), Some(word), Some(RewardSource::Env(r))) = (
+            s.get("demo_buffer"),
+            get.word("demo_buffer"),
+            reward.map(|r| r.source),
+        ) {
+            if word != "off" {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::IncompatibleSettings,
+                        d.span,
+                        format!(
+                            "`demo_buffer = {word}` cannot be used with `reward.source = env_{}`",
+                            r.name()
+                        ),
+                    )
+                    .with_label("the demonstrations carry no environment reward")
+                    .with_note(
+                        "an environment-reward baseline trains on the environment's reward alone; \
+                         the demonstrations would enter the buffer with a reward of 0",
+                    )
+                    .with_hint("set `demo_buffer = off` for the baseline"),
                 );
             }
         }

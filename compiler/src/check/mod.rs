@@ -310,7 +310,13 @@ impl<'a> TaskChecker<'a> {
         };
         let demos = demos_block.map(|b| cfg.demos(b));
         let reward = reward_block.map(|b| cfg.reward(b));
-        let learn = learn_block.map(|b| cfg.learn(b, demos.as_ref().and_then(|d| d.as_ref())));
+        let learn = learn_block.map(|b| {
+            cfg.learn(
+                b,
+                demos.as_ref().and_then(|d| d.as_ref()),
+                reward.as_ref().and_then(|r| r.as_ref()),
+            )
+        });
 
         // Missing sections, reported once at the task name.
         let mut missing = Vec::new();
