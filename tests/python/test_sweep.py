@@ -3,6 +3,7 @@ and the baselines it compares (environment reward, BC, GAIL) as ordinary runs.""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -109,7 +110,8 @@ def test_killed_sweep_resumes_only_unfinished_trials(tmp_path: Path) -> None:
     p = subprocess.Popen(
         sweep_cmd(*args),
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
         env=env(),
         start_new_session=True,
     )
@@ -119,9 +121,15 @@ def test_killed_sweep_resumes_only_unfinished_trials(tmp_path: Path) -> None:
         while time.time() < deadline and not (trials[0] / "summary.json").is_file():
             time.sleep(0.5)
         assert (trials[0] / "summary.json").is_file(), "the first trial did not finish"
+        # Ctrl-C, as a terminal sends it: to the sweep, its Ray and every trial's process.
+        os.killpg(p.pid, signal.SIGINT)
+        _, err = p.communicate(timeout=120)
     finally:
-        os.killpg(p.pid, signal.SIGKILL)  # the sweep, its Ray and every trial's process
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(p.pid, signal.SIGKILL)  # whatever the interrupt left behind
         p.wait()
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and "interrupted: " in err and "--resume runs the other" in err
     kept = (trials[0] / "summary.json").stat().st_mtime_ns
     assert not (trials[3] / "summary.json").exists()
     p2 = run_sweep("--out", str(out), "--resume")

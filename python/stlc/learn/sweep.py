@@ -238,7 +238,18 @@ def main_sweep(argv: Sequence[str]) -> int:
             _demos_for(task, lambda m: print(m, file=sys.stderr, flush=True))
     results: dict[str, dict[str, Any]] = {}
     if todo:
-        results = _execute(todo, str(out / "task.task"), cpus, args.address, args.max_cpus)
+        try:
+            results = _execute(todo, str(out / "task.task"), cpus, args.address, args.max_cpus)
+        except KeyboardInterrupt:
+            # Ctrl-C or SIGTERM: Ray is shut down by now (its trials with it); what is
+            # finished is on disk, and a resume reruns only the rest.
+            left = sum(not finished(t.run_dir) for t in trials)
+            print(
+                f"interrupted: {len(trials) - left} of {len(trials)} trials finished; "
+                f"stlc sweep {args.task} --out {out} --resume runs the other {left}",
+                file=sys.stderr,
+            )
+            return 130
     doc = sweep_report.write(out, name, trials, results)
     failed = [r for r in doc["trials"] if r["status"] != "finished"]
     print(f"sweep.json and sweep.md written to {out}", file=sys.stderr)
