@@ -189,3 +189,60 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
     assert resumed.returncode == 0, resumed.stderr
     assert [int(r["timesteps"]) for r in read_curve(out)] == [0, 200, 400, 600, 800]
     assert json.loads((out / "summary.json").read_text())["timesteps"] == 900
+
+
+class Dot:
+    """x·w: a reward model that reads every column of its input."""
+
+    def __init__(self, w: np.ndarray) -> None:
+        self.w = w
+
+    def predict(self, x: Any) -> Any:
+        return np.asarray(x) @ self.w
+
+    def save(self, path: Any) -> None:
+        pass
+
+
+def test_her_relabels_a_reward_that_reads_more_than_the_goals() -> None:
+    """A reward of the goals and the end effector's position (`ee_pos`, which a new goal
+    does not change): HER's relabelled reward is the model on the stored row with only its
+    goals replaced."""
+    from stlc.learn.buffers import ShapedHerReplayBuffer
+    from stlc.learn.features import FeatureModel, Featurizer
+
+    inputs = "reward.inputs=[obs.desired_goal, obs.ee_pos, obs.achieved_goal]"
+    task, settings, holder, venv, agent, _ = setup(["learn.her=true", inputs, "reward.features=inputs"])
+    rng = np.random.default_rng(0)
+    holder.model = FeatureModel(Dot(rng.normal(size=9)), Featurizer(task), settings.offset)
+    agent.learn(150)
+    buf = agent.replay_buffer
+    assert isinstance(buf, ShapedHerReplayBuffer)
+    n = int(buf.pos)
+    infos = buf.infos[:n, 0]
+    x = np.stack([np.asarray(i["reward_input"], dtype=np.float64) for i in infos])
+    ag = buf.next_observations["achieved_goal"][:n, 0].astype(np.float64)
+    np.testing.assert_allclose(x[:, 6:9], ag, atol=1e-6)  # the row is the step's own
+    goals = rng.uniform(-0.15, 0.15, size=(n, 3))
+    got = venv.env_method("compute_reward", ag, goals, infos, indices=[0])[0]
+    want = x.copy()
+    want[:, 0:3] = goals
+    expect = np.asarray(holder(want))
+    if settings.shaping_gamma is not None:
+        prev = np.stack([np.asarray(i["reward_input_prev"], dtype=np.float64) for i in infos])
+        prev[:, 0:3] = goals
+        expect = settings.shaping_gamma * expect - np.asarray(holder(prev))
+    np.testing.assert_allclose(got, expect, rtol=1e-5, atol=1e-6)
+    # The ee_pos columns matter: the same goals on another step's row give other rewards.
+    assert not np.allclose(expect[1:], np.asarray(holder(np.c_[goals[1:], x[:-1, 3:6], ag[1:]])))
+    batch = buf.sample(64, env=venv)  # HER's own sampling goes through the same path
+    assert batch.rewards.shape == (64, 1) and np.isfinite(batch.rewards.numpy()).all()
+    venv.close()
+
+
+def test_her_needs_the_goals_among_the_reward_inputs() -> None:
+    import stlc
+
+    with pytest.raises(stlc.CompileError) as e:
+        stlc.load(TASKS / "panda_reach.task", overrides=["reward.inputs=[obs.ee_pos, obs.achieved_goal]"])
+    assert "E0064" in str(e.value) and "`obs.desired_goal`" in str(e.value)

@@ -425,6 +425,30 @@ impl BlockChecker<'_> {
                 );
             }
         }
+        // HER relabels the goals of stored transitions and asks the reward model again, so
+        // that model must read both goals.
+        if let (Some(h), true, Some(r)) = (s.get("her"), her, reward) {
+            let missing: Vec<&str> = ["achieved_goal", "desired_goal"]
+                .into_iter()
+                .filter(|g| !r.inputs.iter().any(|i| i == g))
+                .collect();
+            if self.env.is_some_and(|e| e.goal_env) && !missing.is_empty() {
+                let names = missing
+                    .iter()
+                    .map(|m| format!("`obs.{m}`"))
+                    .collect::<Vec<_>>()
+                    .join(" and ");
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::HerNeedsGoals,
+                        h.span,
+                        format!("HER needs the reward model to read both goals, and `reward.inputs` has no {names}"),
+                    )
+                    .with_label("relabels the goals of stored transitions")
+                    .with_hint(format!("add {names} to `reward.inputs`")),
+                );
+            }
+        }
         // The demonstrations were recorded without the environment's reward, so under an
         // environment-reward baseline they could only enter the buffer with a made-up one
         // (0 at every step, against the env's dense reward on the policy's own steps).

@@ -42,10 +42,12 @@ __all__ = [
 
 
 class ShapedHerReplayBuffer(HerReplayBuffer):  # type: ignore[misc]
-    """HER for the shaped reward: a virtual transition's reward needs the previous achieved
-    goal, which `compute_reward` sees only through the stored info. So the stored infos
-    are cut down to that (and the truncation flag SB3 reads), which keeps HER's per-sample
-    copy of them cheap."""
+    """HER whose virtual rewards need more than the two goals: the shaped reward needs the
+    previous step's reward inputs, and a reward that reads other observations (the
+    gripper's position, say) needs those of the step itself. `compute_reward` sees them
+    only through the stored info, so the stored infos are cut down to them (and the
+    truncation flag SB3 reads), which keeps HER's per-sample copy of them cheap. (The
+    name is the one checkpoints were saved under.)"""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs["copy_info_dict"] = True
@@ -54,6 +56,7 @@ class ShapedHerReplayBuffer(HerReplayBuffer):  # type: ignore[misc]
     def add(self, obs: Any, next_obs: Any, action: Any, reward: Any, done: Any, infos: Any) -> None:
         light = [
             {
+                "reward_input": i.get("reward_input"),
                 "reward_input_prev": i.get("reward_input_prev"),
                 "TimeLimit.truncated": i.get("TimeLimit.truncated", False),
             }
@@ -174,6 +177,7 @@ def prefill(buffer: Any, tape: Any, t: DemoTransitions) -> int:
         tape.bonus[pos, 0] = t.bonus[i]
         info = {
             "TimeLimit.truncated": bool(t.last[i] and not t.terminal[i]),
+            "reward_input": t.x[i],
             "reward_input_prev": t.x_prev[i],
         }
         buffer.add(

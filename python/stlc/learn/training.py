@@ -140,30 +140,68 @@ def pga_bonus(lam: float, floor: float) -> Any:
     return bonus
 
 
+GOALS = ("achieved_goal", "desired_goal")
+
+
+def goal_slices(task: Any) -> dict[str, slice]:
+    """Where each reward input sits in a reward-input row x (fields flattened in
+    `task.reward.inputs` order)."""
+    from ..envs import field_shape
+
+    fields = {f.name: f for f in task.env.fields}
+    out: dict[str, slice] = {}
+    start = 0
+    for name in task.reward.inputs:
+        size = int(np.prod(field_shape(fields[name].type), dtype=np.int64))
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
+def her_needs_inputs(task: Any) -> bool:
+    """Whether HER's relabelled rewards need the stored reward inputs: when the reward
+    reads more than the two goals (an `ee_pos`, say, which a new goal does not change)."""
+    return tuple(task.reward.inputs) != GOALS
+
+
 def goal_reward(holder: RewardHolder, task: Any, shaping_gamma: float | None) -> Any:
     """`compute_reward(achieved_goal, desired_goal, infos)` for HER: the learned reward of
-    x = [achieved_goal, desired_goal] (the reward inputs of a goal task). With shaping, the
-    previous step's achieved goal comes from the stored info (`reward_input_prev`)."""
-    inputs = tuple(task.reward.inputs)
-    if inputs != ("achieved_goal", "desired_goal"):
+    the reward-input row x with its achieved and desired goals replaced by the given ones.
+    When x is exactly [achieved_goal, desired_goal] that is the whole row; otherwise the
+    rest of x (what a relabelled goal does not change) comes from the stored info
+    (`reward_input`). With shaping, the previous step's row comes from the info too
+    (`reward_input_prev`), with only its desired goal replaced."""
+    at = goal_slices(task)
+    missing = [g for g in GOALS if g not in at]
+    if missing:
         raise ValueError(
-            f"HER needs the reward model to read (achieved_goal, desired_goal), but task `{task.name}` "
-            f"sets reward.inputs = {list(inputs)}"
+            f"HER relabels goals, so the reward model must read achieved_goal and desired_goal, but task "
+            f"`{task.name}` sets reward.inputs = {list(task.reward.inputs)} (no {' or '.join(missing)})"
         )
+    ag_at, dg_at = at["achieved_goal"], at["desired_goal"]
+    plain = not her_needs_inputs(task)
+
+    def rows(infos: Any, key: str, n: int) -> np.ndarray:
+        info_list = [infos] if isinstance(infos, Mapping) else list(np.asarray(infos, dtype=object).ravel())
+        if len(info_list) != n or any(i.get(key) is None for i in info_list):
+            raise ValueError(f"HER's stored infos carry no `{key}`: the buffer was made for another reward")
+        return np.stack([np.asarray(i[key], dtype=np.float64) for i in info_list])
 
     def compute(achieved: Any, desired: Any, infos: Any) -> Any:
         ag = np.asarray(achieved, dtype=np.float64)
         dg = np.asarray(desired, dtype=np.float64)
         single = ag.ndim == 1
         ag2, dg2 = np.atleast_2d(ag), np.atleast_2d(dg)
-        r = np.asarray(holder(np.concatenate([ag2, dg2], axis=1)), dtype=np.float64).reshape(-1)
+        if plain:
+            x = np.concatenate([ag2, dg2], axis=1)
+        else:
+            x = rows(infos, "reward_input", len(ag2))
+            x[:, ag_at], x[:, dg_at] = ag2, dg2
+        r = np.asarray(holder(x), dtype=np.float64).reshape(-1)
         if shaping_gamma is not None:
-            info_list = (
-                [infos] if isinstance(infos, Mapping) else list(np.asarray(infos, dtype=object).ravel())
-            )
-            k = ag2.shape[1]
-            prev = np.stack([np.asarray(i["reward_input_prev"], dtype=np.float64)[:k] for i in info_list])
-            r_prev = np.asarray(holder(np.concatenate([prev, dg2], axis=1)), dtype=np.float64).reshape(-1)
+            prev = rows(infos, "reward_input_prev", len(ag2))
+            prev[:, dg_at] = dg2
+            r_prev = np.asarray(holder(prev), dtype=np.float64).reshape(-1)
             r = shaping_gamma * r - r_prev
         return r[0] if single else r.astype(np.float32)
 
@@ -424,7 +462,9 @@ def build_agent(task: Any, venv: Any, seed: int, tensorboard: str | None) -> Any
         }
         if lc.her and not task.env.goal_env:
             raise ValueError(f"learn.her = true needs a goal environment; `{task.env.id}` is not one")
-        shaped = reward_settings(task).shaping_gamma is not None
+        # HER's relabelled rewards read stored infos when shaped or when the reward reads
+        # more than the goals (ShapedHerReplayBuffer keeps them).
+        shaped = reward_settings(task).shaping_gamma is not None or (lc.her and her_needs_inputs(task))
         symmetric = getattr(lc, "demo_buffer", "off") == "symmetric"
         cls = buffer_class(bool(lc.her), shaped, bool(task.env.goal_env), symmetric)
         if cls is not None:
