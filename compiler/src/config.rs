@@ -288,6 +288,7 @@ pub const LEARN_KEYS: &[KeySpec] = &[
     KeySpec::new("curve_episodes", int(1, MAX_EPISODES), "Episodes per evaluation seed at each point of the learning curve.", "1"),
     KeySpec::new("eval_episodes", int(1, MAX_EPISODES), "Evaluation episodes per seed.", "20"),
     KeySpec::new("eval_seeds", ValueKind::IntList { min: 0, max: MAX_SEED }, "Evaluation seeds (the evaluation environments are seeded apart from every training seed).", "[0, 1, 2, 3, 4]"),
+    KeySpec::new("final_policy", ValueKind::Sym(&["last", "best"]), "The policy the final evaluation scores and `final/` keeps: `last` (the policy at the end of training, the paper's algorithm) or `best` (the policy of the cycle whose candidate rollouts satisfied all specs most often, ties broken by their mean PGA score: a selection by the task's own specs on training-seed rollouts, never by the evaluation seeds or the environment's reward).", "last"),
     KeySpec::new("bc_epochs", int(1, 1_000_000), "Epochs of behaviour cloning over the demonstrations (`algo = bc`).", "200"),
 ];
 

@@ -344,6 +344,24 @@ pub enum DemoBuffer {
     Symmetric,
 }
 
+/// Which policy a run's final evaluation scores (`learn.final_policy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FinalPolicy {
+    /// The policy at the end of training: the paper's algorithm.
+    Last,
+    /// The policy of the cycle whose candidate rollouts did best on the specs.
+    Best,
+}
+
+impl FinalPolicy {
+    pub fn name(self) -> &'static str {
+        match self {
+            FinalPolicy::Last => "last",
+            FinalPolicy::Best => "best",
+        }
+    }
+}
+
 impl DemoBuffer {
     pub fn name(self) -> &'static str {
         match self {
@@ -413,6 +431,7 @@ pub struct LearnConfig {
     pub device: Device,
     pub n_envs: u32,
     pub demo_buffer: DemoBuffer,
+    pub final_policy: FinalPolicy,
     pub curve_every: u64,
     pub curve_episodes: u32,
     pub eval_episodes: u32,

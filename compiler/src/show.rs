@@ -9,8 +9,8 @@ use serde_json::json;
 use crate::config::Const;
 use crate::envs::FieldSource;
 use crate::hir::{
-    ArithOp, Binding, Cmp, DemoSource, Formula, FrontierUpdate, RewardModel, RewardSource, Task,
-    Term, Window,
+    ArithOp, Binding, Cmp, DemoSource, FinalPolicy, Formula, FrontierUpdate, RewardModel,
+    RewardSource, Task, Term, Window,
 };
 
 /// Names for printing: signals by id, observation fields by id.
@@ -376,6 +376,12 @@ pub fn text(task: &Task) -> String {
             String::new()
         }
     );
+    if l.final_policy == FinalPolicy::Best {
+        let _ = writeln!(
+            o,
+            "    final policy: the best cycle's, by its candidates' spec satisfaction (then mean PGA)"
+        );
+    }
     o
 }
 
@@ -482,6 +488,7 @@ fn learn_json(task: &Task) -> serde_json::Value {
         "device": task.learn.device.name(),
         "n_envs": task.learn.n_envs,
         "demo_buffer": task.learn.demo_buffer.name(),
+        "final_policy": task.learn.final_policy.name(),
         "curve_every": task.learn.curve_every,
         "curve_episodes": task.learn.curve_episodes,
         "eval_episodes": task.learn.eval_episodes,

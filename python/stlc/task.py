@@ -202,6 +202,8 @@ class LearnConfig:
     n_envs: int
     # "off", "prefill" or "symmetric": demonstrations in the replay buffer.
     demo_buffer: str
+    # "last" or "best": the policy the final evaluation scores (alstl.py, `_final_policy`).
+    final_policy: str
     curve_every: int
     curve_episodes: int
     eval_episodes: int

@@ -11,9 +11,9 @@ use crate::config::{self, Const, Setting};
 use crate::diagnostic::{Diagnostic, Sink};
 use crate::envs::{ActionSpace, EnvSchema};
 use crate::hir::{
-    Algo, Backend, DemoBuffer, DemoSource, DemosConfig, Device, EnvReward, FrontierUpdate,
-    LearnConfig, Normalization, RewardConfig, RewardFeatures, RewardForm, RewardModel,
-    RewardSource, Signal, Statistic,
+    Algo, Backend, DemoBuffer, DemoSource, DemosConfig, Device, EnvReward, FinalPolicy,
+    FrontierUpdate, LearnConfig, Normalization, RewardConfig, RewardFeatures, RewardForm,
+    RewardModel, RewardSource, Signal, Statistic,
 };
 use crate::suggest;
 
@@ -566,6 +566,10 @@ impl BlockChecker<'_> {
                 Some("prefill") => DemoBuffer::Prefill,
                 Some("symmetric") => DemoBuffer::Symmetric,
                 _ => DemoBuffer::Off,
+            },
+            final_policy: match get.word("final_policy") {
+                Some("best") => FinalPolicy::Best,
+                _ => FinalPolicy::Last,
             },
             curve_every: get.int("curve_every", 0),
             curve_episodes: get.int("curve_episodes", 1) as u32,

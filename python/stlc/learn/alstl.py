@@ -15,9 +15,10 @@ the evaluation (evaluate.py) and the report (report.py).
 from __future__ import annotations
 
 import re
+import shutil
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -400,13 +401,15 @@ def _run(
         env.close()
     wall_trained = wall_before + time.time() - t_start
     progress.phase("final evaluation", eval_total, announce=True)
-    ev = evaluate.evaluate(
-        task,
-        training.policy_fn(agent, venv, deterministic=True),
-        lc.eval_seeds,
-        lc.eval_episodes,
-        on_episode=progress.episode_done,
-    )
+    chosen = chosen_cycle(task, metrics)
+    if chosen is None or chosen == last:
+        act = training.policy_fn(agent, venv, deterministic=True)
+    else:
+        from . import saved_policy
+
+        act = saved_policy.load(rd.root, cycle=chosen, task=task).act
+        log(f"final policy: cycle {chosen}'s (learn.final_policy = best), not cycle {last}'s")
+    ev = evaluate.evaluate(task, act, lc.eval_seeds, lc.eval_episodes, on_episode=progress.episode_done)
     wall = wall_before + time.time() - t_start
     summary = {
         **_header(task, seed, off_policy),
@@ -419,15 +422,21 @@ def _run(
         "demos": len(demos),
         "wall_s": round(wall, 1),
         "train_wall_s": round(wall_trained, 1),
+        "final_policy": {"rule": str(lc.final_policy), "cycle": last if chosen is None else chosen},
         "evaluation": ev,
         "curve": curve.rows,
     }
     final = rd.root / "final"
     final.mkdir(exist_ok=True)
-    agent.save(str(final / "policy.zip"))
-    venv.save(str(final / "vecnormalize.pkl"))
-    if holder.model is not None:
-        holder.model.save(final / "reward_model.npz")
+    if chosen is None or chosen == last:
+        agent.save(str(final / "policy.zip"))
+        venv.save(str(final / "vecnormalize.pkl"))
+        if holder.model is not None:
+            holder.model.save(final / "reward_model.npz")
+    else:  # final/ holds the policy that was evaluated, with its normaliser and reward
+        for name in ("policy.zip", "vecnormalize.pkl", "reward_model.npz"):
+            if (rd.cycle(chosen) / name).is_file():
+                shutil.copyfile(rd.cycle(chosen) / name, final / name)
     report.write(rd, task, metrics, summary)
     # Last: a summary.json for the last cycle says the run is finished (see `_finished`).
     rd.write_json(rd.root / "summary.json", summary)
@@ -438,6 +447,26 @@ def _run(
         f"  ({ev['episodes']} episodes)  report: {rd.root / 'report.md'}"
     )
     return result
+
+
+def chosen_cycle(task: Any, metrics: Sequence[Mapping[str, Any]]) -> int | None:
+    """The cycle whose policy `learn.final_policy = best` evaluates: the one whose
+    candidate rollouts (the stochastic policy on training seeds, already rolled out for
+    the frontier update) satisfied all specs most often, ties broken by their mean PGA
+    score, then by the later cycle. None for `last`, or before any cycle. Nothing here
+    reads the evaluation seeds or the environment's reward."""
+    if str(task.learn.final_policy) != "best" or not metrics:
+        return None
+
+    def key(row: Mapping[str, Any]) -> tuple[float, float, int]:
+        pga = float(row.get("candidate_pga_mean", float("-inf")))
+        return (
+            float(row.get("candidate_satisfied", 0.0)),
+            pga if pga == pga else float("-inf"),
+            int(row["cycle"]),
+        )
+
+    return int(max(metrics, key=key)["cycle"])
 
 
 def _header(task: Any, seed: int, off_policy: bool) -> dict[str, Any]:

@@ -162,6 +162,16 @@ def write(
     write_atomic(rd.root / "report.md", lambda f: f.write(text), mode="w")
 
 
+def _which_policy(summary: Mapping[str, Any]) -> list[str]:
+    fp = summary.get("final_policy") or {}
+    if fp.get("rule") != "best":
+        return []
+    return [
+        f"- policy evaluated: cycle {fp.get('cycle')}'s (`learn.final_policy = best`: the cycle "
+        "whose candidate rollouts satisfied all specs most often)"
+    ]
+
+
 def _evaluation(task: Any, summary: Mapping[str, Any], ev: Mapping[str, Any]) -> list[str]:
     lines = [
         "## Evaluation",
@@ -170,6 +180,7 @@ def _evaluation(task: Any, summary: Mapping[str, Any], ev: Mapping[str, Any]) ->
         f"{summary['episodes']} episodes ({len(ev.get('per_seed', []))} seeds)",
         f"- all specs hold: **{100 * summary['spec_satisfaction']:.1f} %**",
         f"- mean episode length: {ev.get('mean_length', float('nan')):.1f} steps",
+        *_which_policy(summary),
         "",
         "| spec | holds | mean normalised robustness |",
         "|---|---|---|",
