@@ -14,6 +14,7 @@ the evaluation (evaluate.py) and the report (report.py).
 
 from __future__ import annotations
 
+import math
 import re
 import shutil
 import sys
@@ -401,8 +402,10 @@ def _run(
         env.close()
     wall_trained = wall_before + time.time() - t_start
     progress.phase("final evaluation", eval_total, announce=True)
-    chosen = chosen_cycle(task, metrics)
-    if chosen is None or chosen == last:
+    best = chosen_cycle(task, metrics)
+    chosen = last if best is None else best
+    own = chosen == last  # the policy in memory is the one to score and keep
+    if own:
         act = training.policy_fn(agent, venv, deterministic=True)
     else:
         from . import saved_policy
@@ -422,13 +425,13 @@ def _run(
         "demos": len(demos),
         "wall_s": round(wall, 1),
         "train_wall_s": round(wall_trained, 1),
-        "final_policy": {"rule": str(lc.final_policy), "cycle": last if chosen is None else chosen},
+        "final_policy": {"rule": str(lc.final_policy), "cycle": chosen},
         "evaluation": ev,
         "curve": curve.rows,
     }
     final = rd.root / "final"
     final.mkdir(exist_ok=True)
-    if chosen is None or chosen == last:
+    if own:
         agent.save(str(final / "policy.zip"))
         venv.save(str(final / "vecnormalize.pkl"))
         if holder.model is not None:
@@ -462,7 +465,7 @@ def chosen_cycle(task: Any, metrics: Sequence[Mapping[str, Any]]) -> int | None:
         pga = float(row.get("candidate_pga_mean", float("-inf")))
         return (
             float(row.get("candidate_satisfied", 0.0)),
-            pga if pga == pga else float("-inf"),
+            -math.inf if math.isnan(pga) else pga,
             int(row["cycle"]),
         )
 

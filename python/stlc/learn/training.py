@@ -143,21 +143,6 @@ def pga_bonus(lam: float, floor: float) -> Any:
 GOALS = ("achieved_goal", "desired_goal")
 
 
-def goal_slices(task: Any) -> dict[str, slice]:
-    """Where each reward input sits in a reward-input row x (fields flattened in
-    `task.reward.inputs` order)."""
-    from ..envs import field_shape
-
-    fields = {f.name: f for f in task.env.fields}
-    out: dict[str, slice] = {}
-    start = 0
-    for name in task.reward.inputs:
-        size = int(np.prod(field_shape(fields[name].type), dtype=np.int64))
-        out[name] = slice(start, start + size)
-        start += size
-    return out
-
-
 def her_needs_inputs(task: Any) -> bool:
     """Whether HER's relabelled rewards need the stored reward inputs: when the reward
     reads more than the two goals (an `ee_pos`, say, which a new goal does not change)."""
@@ -171,7 +156,10 @@ def goal_reward(holder: RewardHolder, task: Any, shaping_gamma: float | None) ->
     rest of x (what a relabelled goal does not change) comes from the stored info
     (`reward_input`). With shaping, the previous step's row comes from the info too
     (`reward_input_prev`), with only its desired goal replaced."""
-    at = goal_slices(task)
+    from .features import Featurizer
+
+    # Where each input sits in a reward-input row: the featurizer's own layout.
+    at = {name: where for name, (where, _) in Featurizer(task).slices.items()}
     missing = [g for g in GOALS if g not in at]
     if missing:
         raise ValueError(
