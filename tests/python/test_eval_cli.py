@@ -45,15 +45,17 @@ def test_npz_task_with_vector_signal(tmp_path: Path) -> None:
     n = 40
     to_handle = np.linspace(1.0, 0.0, n)[:, None] * np.array([[0.3, 0.1, 0.2]])
     hinge = np.linspace(0.0, 0.5, n)
+    handle = np.linspace(0.0, 1.0, n)
     path = tmp_path / "door.npz"
-    np.savez(path, hinge=hinge, to_handle=to_handle)
+    np.savez(path, hinge=hinge, to_handle=to_handle, handle=handle)
     out = run("eval", "tasks/door.task", "--trace", str(path), "--format", "json")
     assert out.returncode == 0, out.stderr
     specs = {s["spec"]: s for s in json.loads(out.stdout)["specs"]}
     assert specs["open"]["robustness"] == pytest.approx(0.5 - 0.3)
     assert specs["reach"]["robustness"] == pytest.approx(0.2)
+    assert specs["turn"]["robustness"] == pytest.approx(1.0 - 0.8)
     # A vector signal of the wrong width is missing a component.
-    np.savez(path, hinge=hinge, to_handle=to_handle[:, :2])
+    np.savez(path, hinge=hinge, to_handle=to_handle[:, :2], handle=handle)
     out = run("eval", "tasks/door.task", "--trace", str(path))
     assert out.returncode == 1
     assert "has shape (40, 2), but `to_handle` is a vec3: shape (N, 3)" in out.stderr

@@ -102,22 +102,27 @@ def test_formula_monitor_needs_no_task() -> None:
 
 def test_task_robustness_is_a_mapping_by_spec_in_spec_order() -> None:
     door = stlc.load(TASKS / "door.task")
-    tr = {"hinge": np.array([0.0, 0.1, 0.21, 0.15]), "to_handle": np.full((4, 3), 0.05)}
+    tr = {
+        "hinge": np.array([0.0, 0.1, 0.21, 0.15]),
+        "to_handle": np.full((4, 3), 0.05),
+        "handle": np.array([0.0, 0.5, 0.9, 0.9]),
+    }
     r = door.robustness(tr)
     assert isinstance(r, stlc.Robustness)
-    assert list(r) == door.spec_names == ["open", "reach"]
+    assert list(r) == door.spec_names == ["open", "reach", "turn"]
     assert r["open"] == pytest.approx(0.21 - 0.3)
-    assert r.holds == {"open": False, "reach": True}
-    np.testing.assert_array_equal(np.asarray(r), [r["open"], r["reach"]])
+    assert r["turn"] == pytest.approx(0.9 - 0.8)
+    assert r.holds == {"open": False, "reach": True, "turn": True}
+    np.testing.assert_array_equal(np.asarray(r), [r["open"], r["reach"], r["turn"]])
     # What the wrappers put in `info["stl_robustness"]` is the same items as a plain dict.
-    assert dict(r) == {"open": r["open"], "reach": r["reach"]}
+    assert dict(r) == {"open": r["open"], "reach": r["reach"], "turn": r["turn"]}
     norm = door.robustness(tr, normalized=True)
     np.testing.assert_array_equal(np.asarray(norm), door.normalize(r))
     m = door.monitor()
     m.push_many(tr)
     m.finish()
     assert m.robustness() == r
-    with pytest.raises(KeyError, match="no spec 'nope'; the specs are open, reach"):
+    with pytest.raises(KeyError, match="no spec 'nope'; the specs are open, reach, turn"):
         r["nope"]
 
 
@@ -244,9 +249,10 @@ def test_task_explain_names_the_critical_predicate_and_time() -> None:
     tr = {
         "hinge": np.array([0.0, 0.1, 0.21, 0.15]),
         "to_handle": np.array([[0.5, 0.1, 0.1], [0.3, 0.1, 0], [0.1, 0.05, 0], [0.1, 0, 0]]),
+        "handle": np.array([0.0, 0.3, 0.6, 0.7]),
     }
     ex = door.explain(tr)
-    assert list(ex) == ["open", "reach"]
+    assert list(ex) == ["open", "reach", "turn"]
     e = ex["open"]
     assert (e.predicate, e.sample, e.cause, e.holds) == ("hinge >= 0.3", 2, "predicate", False)
     assert door.env.sample_period is not None

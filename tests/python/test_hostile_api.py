@@ -16,7 +16,8 @@ from hypothesis.extra import numpy as hnp
 from stlc import _stlc
 
 ROOT = Path(__file__).resolve().parents[2]
-DOOR = stlc.load(ROOT / "tasks" / "door.task")
+# The paper's Door (two specs on hinge and to_handle: four input values per sample).
+DOOR = stlc.load(ROOT / "tasks" / "door_paper.task")
 # A task with a bool signal (FrozenLake's `hole`), for the bool rules.
 LAKE = stlc.compile(
     """task t {
@@ -463,7 +464,9 @@ def test_monitor_call_sequences(ops: list[tuple[str, Any]], bounded: bool) -> No
         DOOR
         if not bounded
         else stlc.compile(
-            (ROOT / "tasks" / "door.task").read_text().replace("eventually (hinge", "always[0,3] (hinge")
+            (ROOT / "tasks" / "door_paper.task")
+            .read_text()
+            .replace("eventually (hinge", "always[0,3] (hinge")
         )
     )
     m = task.monitor()

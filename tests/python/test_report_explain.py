@@ -16,9 +16,14 @@ TASKS = Path(__file__).resolve().parents[2] / "tasks"
 
 
 def door_episode(hinge: list[float], dist: float) -> Episode:
+    # The handle turned (ψ = 1 rad throughout): the `turn` spec holds in every episode here.
     t = len(hinge)
     return Episode(
-        fields={"hinge_qpos": np.array(hinge), "handle_to_eef_pos": np.full((t, 3), dist)},
+        fields={
+            "hinge_qpos": np.array(hinge),
+            "handle_to_eef_pos": np.full((t, 3), dist),
+            "handle_qpos": np.ones(t),
+        },
         actions=np.zeros((t - 1, 7)),
         rewards=np.zeros(t - 1),
         success=False,

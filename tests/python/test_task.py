@@ -15,12 +15,17 @@ TASKS = ROOT / "tasks"
 
 def door_trace(n: int = 60) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(1)
-    return {"hinge": np.cumsum(rng.uniform(0, 0.02, n)), "to_handle": rng.normal(0, 0.2, (n, 3))}
+    return {
+        "hinge": np.cumsum(rng.uniform(0, 0.02, n)),
+        "to_handle": rng.normal(0, 0.2, (n, 3)),
+        "handle": np.cumsum(rng.uniform(0, 0.03, n)),
+    }
 
 
 def test_load_and_typed_settings() -> None:
     t = stlc.load(TASKS / "door.task")
-    assert t.name == "door" and t.spec_names == ["open", "reach"]
+    # The paper's two specs and the `turn` subgoal (not in the paper; docs/results.md).
+    assert t.name == "door" and t.spec_names == ["open", "reach", "turn"]
     assert t.env.kind == "robosuite" and t.env.id == "Door"
     assert t.env.sample_period == pytest.approx(0.05)
     assert t.env.action_kind == "box" and t.env.action_size == 7
@@ -36,7 +41,7 @@ def test_load_and_typed_settings() -> None:
     assert paper.learn.timesteps == 5_000_000 and paper.learn.gamma == 0.97 and paper.learn.tau == 0.5
     assert paper.learn.frontier_size == 20 and paper.learn.backend == "sb3"
     assert paper.learn.demo_buffer == "off"
-    assert paper.spec_names == t.spec_names and paper.demos.path == t.demos.path
+    assert paper.spec_names == ["open", "reach"] and paper.demos.path == t.demos.path
     assert t.reward.model == "mlp[16, 16, 16]" and "hinge_qpos" in t.reward.inputs
     assert t.demos.count == 5 and t.demos.successful == 3
     reach = stlc.load(TASKS / "panda_reach.task")
@@ -60,7 +65,9 @@ def test_errors_name_the_culprit(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="signal `to_handle` is missing from the trace.*declared `vec3`"):
         t.robustness({"hinge": np.zeros(3)})
     with pytest.raises(ValueError, match="`hinge` is NaN at sample 2"):
-        t.robustness({"hinge": np.array([0, 0, np.nan]), "to_handle": np.zeros((3, 3))})
+        t.robustness(
+            {"hinge": np.array([0, 0, np.nan]), "to_handle": np.zeros((3, 3)), "handle": np.zeros(3)}
+        )
     with pytest.raises(ValueError, match="no spec `nope`"):
         t.robustness_signal(door_trace(), "nope")
     with pytest.raises(
@@ -77,6 +84,7 @@ def test_robustness_matches_ad_hoc_formulas() -> None:
     raw = t.robustness(tr)
     assert raw["open"] == pytest.approx(stlc.robustness("eventually (hinge >= 0.3)", tr))
     assert raw["reach"] == pytest.approx(stlc.robustness("eventually (norm(to_handle) < 0.2)", tr))
+    assert raw["turn"] == pytest.approx(stlc.robustness("eventually (handle >= 0.8)", tr))
     norm = t.robustness(tr, normalized=True)
     scales = [s.scale for s in t.specs]
     np.testing.assert_allclose(norm, t.learn.delta * np.tanh(np.asarray(raw) / scales))
@@ -118,7 +126,7 @@ def test_monitor_push_push_many_and_offline_agree() -> None:
     assert one.delays()["open"] == 5 and one.delays()["reach"] is None
     got: dict[str, list[float]] = {s: [] for s in t.spec_names}
     for k in range(50):
-        one.push({"hinge": tr["hinge"][k], "to_handle": tr["to_handle"][k]})
+        one.push({name: v[k] for name, v in tr.items()})
         for s, v in one.verdicts().items():
             got[s].extend(v)
     # Bounded spec: all but the last 5 values are final, and equal the offline ones.

@@ -675,7 +675,7 @@ fn eval_explain_names_the_critical_predicate_and_sample() {
     let trace = dir.join("door.csv");
     std::fs::write(
         &trace,
-        "hinge,to_handle[0],to_handle[1],to_handle[2]\n0,0.5,0.1,0.1\n0.1,0.3,0.1,0\n0.21,0.1,0.05,0\n0.15,0.1,0,0\n",
+        "hinge,to_handle[0],to_handle[1],to_handle[2],handle\n0,0.5,0.1,0.1,0\n0.1,0.3,0.1,0,0.4\n0.21,0.1,0.05,0,0.9\n0.15,0.1,0,0,0.9\n",
     )
     .unwrap();
     let t = trace.to_str().unwrap();
@@ -692,6 +692,12 @@ fn eval_explain_names_the_critical_predicate_and_sample() {
         "{s}"
     );
     assert!(s.contains("reach: holds, robustness 0.1"), "{s}");
+    assert!(
+        s.contains(
+            "decided by `handle >= 0.8` at sample 2 (t = 0.1 s): handle = 0.9, needs >= 0.8"
+        ),
+        "{s}"
+    );
     let out = stlc(&[
         "eval",
         "tasks/door.task",

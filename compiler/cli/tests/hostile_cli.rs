@@ -470,7 +470,11 @@ fn traces_of_the_wrong_shape_say_what_was_given_and_expected() {
     let ok = dir.join("ok.npz");
     npz(
         &ok,
-        &[("hinge", hinge), ("to_handle", npy(&[2, 3], &[0.0; 6]))],
+        &[
+            ("hinge", hinge),
+            ("to_handle", npy(&[2, 3], &[0.0; 6])),
+            ("handle", npy(&[2], &[0.0, 0.9])),
+        ],
     );
     let (code, err) = eval_door(&ok);
     assert_eq!(code, Some(0), "{err}");

@@ -144,13 +144,15 @@ mod tests {
                 "env robosuite \"Door\"",
                 "hinge",
                 "to_handle",
+                "handle",
                 "open",
                 "reach",
+                "turn",
                 "demos",
                 "reward",
                 "learn"
             ]
         );
-        assert!(o[0].children[7].children.iter().any(|k| k.name == "gamma"));
+        assert!(o[0].children[9].children.iter().any(|k| k.name == "gamma"));
     }
 }
