@@ -260,7 +260,7 @@ def test_robosuite_door_success_and_hinge() -> None:
     assert info["is_success"] is True
     assert not terminated  # robosuite does not end the episode on success
     sig = task.signals_from_obs({k: v[None] for k, v in env.fields(task.fields_read).items()})
-    assert set(sig) == {"hinge", "to_handle"}
+    assert set(sig) == {"hinge", "to_handle", "handle"}
 
 
 def test_robosuite_seeding_is_reproducible() -> None:
@@ -288,6 +288,7 @@ def test_door_signals_by_hand() -> None:
     sig = task.signals_from_obs(fields)
     np.testing.assert_array_equal(sig["hinge"], fields["hinge_qpos"])
     np.testing.assert_array_equal(sig["to_handle"], fields["handle_to_eef_pos"])
+    np.testing.assert_array_equal(sig["handle"], fields["handle_qpos"])
     # handle_to_eef_pos is the handle minus the end effector.
     f = env.fields()
     np.testing.assert_allclose(f["handle_to_eef_pos"], f["handle_pos"] - f["robot0_eef_pos"], atol=1e-9)
