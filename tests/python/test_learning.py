@@ -209,6 +209,42 @@ def test_kill_9_then_resume(tmp_path: Path) -> None:
     assert summary(out)["timesteps"] >= 16000
 
 
+def test_sigterm_stops_a_run_like_ctrl_c(tmp_path: Path) -> None:
+    # A run in the background (`nohup stlc run ... &`) ignores SIGINT: `kill PID` is how
+    # it is stopped, and it must say how to go on, like Ctrl-C, not die without a word.
+    out = tmp_path / "lake"
+    cmd = [
+        str(STLC),
+        "run",
+        str(TASKS / "frozenlake4x4.task"),
+        "--set",
+        "learn.timesteps=40000",
+        "--set",
+        "learn.cycles=10",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
+    env = {**os.environ, "STLC_PYTHON": sys.executable}
+    p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    state = out / "state.json"
+    deadline = time.time() + 600
+    while time.time() < deadline and p.poll() is None:
+        if state.is_file() and json.loads(state.read_text())["cycle"] >= 1:
+            break
+        time.sleep(0.05)
+    assert p.poll() is None, "the run finished before it could be stopped"
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert f"interrupted: stlc run --resume {out} goes on from the last finished cycle" in err
+    assert "Traceback" not in err
+    # What it had finished is intact: the state names a cycle whose checkpoint is there.
+    done = json.loads(state.read_text())["cycle"]
+    assert 1 <= done < 10
+    assert (out / "cycles" / f"cycle_{done:03d}" / "policy.zip").is_file()
+
+
 def test_bad_inputs_get_clear_messages(tmp_path: Path) -> None:
     broken = ROOT / "tests/fixtures/diagnostics/18_unknown_obs_field.task"
     r = stlc_run(str(broken), out=tmp_path / "a", check=False)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import pickle
+import signal
 import sys
 import time
 import zipfile
@@ -47,8 +48,21 @@ def _parser() -> argparse.ArgumentParser:
     return parser("run")
 
 
+def _stop_on_sigterm() -> None:
+    """`kill PID` stops a run the way Ctrl-C does: with the message that says how to go
+    on. A run started in the background (`nohup ... &`) ignores SIGINT, so SIGTERM is how
+    one stops it; without this Python would die silently. What a cycle has finished is
+    already on disk (atomic checkpoints), so stopping mid-cycle loses only that cycle."""
+
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+
+
 def cmd_run(argv: Sequence[str]) -> int:
     args = _parser().parse_args(list(argv))
+    _stop_on_sigterm()
     if args.resume:
         return _resume(args)
     if not args.task:
@@ -182,6 +196,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             from .enjoy import main_enjoy
 
             return main_enjoy(rest)
+    except KeyboardInterrupt:
+        # Outside a run's cycles (making demonstrations, setting up, replaying): nothing
+        # half-done is kept, so there is nothing to resume.
+        print("interrupted", file=sys.stderr)
+        return 130
     except stlc.CompileError as e:
         print(getattr(e, "rendered", str(e)), file=sys.stderr)
         return 1
