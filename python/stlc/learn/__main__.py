@@ -55,6 +55,8 @@ def _stop_on_sigterm() -> None:
     already on disk (atomic checkpoints), so stopping mid-cycle loses only that cycle."""
 
     def stop(signum: int, frame: Any) -> None:
+        # Once: a second SIGTERM (a supervisor that gives up waiting) kills at once.
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, stop)
