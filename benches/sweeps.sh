@@ -13,6 +13,7 @@
 #   frozenlake8x8_small   8 var × 5     ~10 min  (20 000 steps)
 #   panda_reach           7 var × 5     ~70 min  (one SAC+HER trial ~110 s at 10 000 steps)
 #   panda_reach_small     7 var × 5     ~20 min  (2 000 steps)
+#   panda_reach_demo_buffer_small  3 var × 5  ~40 min on 1 core (demo_buffer off / prefill / symmetric, 2 000 steps)
 #   door, pick_place      see docs/results.md: days per seed at the paper's budget
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -53,6 +54,13 @@ robot() {
   printf "%s\n" --variant "env_dense:reward.source=env_dense,learn.demo_buffer=off"
   printf "%s\n" --variant "no_demo_buffer:learn.demo_buffer=off"
 }
+# Where the demonstrations go: nowhere (the paper), once into the replay buffer, or half
+# of every minibatch (symmetric sampling).
+demo_buffers() {
+  printf "%s\n" --variant "off:learn.demo_buffer=off"
+  printf "%s\n" --variant "prefill:learn.demo_buffer=prefill"
+  printf "%s\n" --variant "symmetric:learn.demo_buffer=symmetric"
+}
 sweep() {
   local name=$1 task=$2 variants=$3; shift 3
   local out="sweeps/results/$name" args=()
@@ -68,13 +76,14 @@ one() {
     frozenlake8x8_small) sweep frozenlake8x8_small tasks/frozenlake8x8.task lake --set learn.timesteps=20000 --set learn.cycles=2 ;;
     panda_reach) sweep panda_reach tasks/panda_reach.task reach --set learn.timesteps=10000 ;;
     panda_reach_small) sweep panda_reach_small tasks/panda_reach.task reach --set learn.timesteps=2000 --set learn.cycles=2 ;;
+    panda_reach_demo_buffer_small) sweep panda_reach_demo_buffer_small tasks/panda_reach.task demo_buffers --set learn.timesteps=2000 --set learn.cycles=2 ;;
     door) sweep door tasks/door.task robot ;;
     pick_place) sweep pick_place tasks/pick_place.task robot ;;
     *) echo "unknown sweep $1" >&2; exit 2 ;;
   esac
 }
 if [ $# -eq 0 ]; then
-  for s in frozenlake4x4_small frozenlake4x4 frozenlake8x8_small frozenlake8x8 panda_reach_small panda_reach; do one "$s"; done
+  for s in frozenlake4x4_small frozenlake4x4 frozenlake8x8_small frozenlake8x8 panda_reach_small panda_reach panda_reach_demo_buffer_small; do one "$s"; done
 else
   for s in "$@"; do one "$s"; done
 fi
