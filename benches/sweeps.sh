@@ -15,6 +15,10 @@
 #   panda_reach_small     7 var × 5     ~20 min  (2 000 steps)
 #   panda_reach_demo_buffer_small  3 var × 5  ~40 min on 1 core (demo_buffer off / prefill / symmetric, 2 000 steps)
 #   door, pick_place      see docs/results.md: days per seed at the paper's budget
+#
+# Disk: every trial keeps its last cycle's replay buffer and reward tape, so that it can be
+# extended with `stlc run --resume`: ≈ 230 MB a PandaReach trial, ≈ 19 GB for the three
+# PandaReach sweeps, ≈ 0.3 GB for all of FrozenLake. Ray spills objects under /tmp/ray.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STLC=${STLC:-.venv/bin/stlc}
