@@ -17,7 +17,7 @@
 #   door, pick_place      see docs/results.md: days per seed at the paper's budget
 #
 # Disk: every trial keeps its last cycle's replay buffer and reward tape, so that it can be
-# extended with `stlc run --resume`: ≈ 230 MB a PandaReach trial, ≈ 19 GB for the three
+# extended with `stlc run --resume`: ≈ 230 MB a PandaReach trial, ≈ 20 GB for the three
 # PandaReach sweeps, ≈ 0.3 GB for all of FrozenLake. Ray spills objects under /tmp/ray.
 set -euo pipefail
 cd "$(dirname "$0")/.."
