@@ -171,29 +171,40 @@ def test_one_short_cycle_end_to_end(tmp_path: Path, task: str) -> None:
     assert "## Why evaluation episodes failed" in report and "violated" in report
 
 
-def test_kill_9_then_resume(tmp_path: Path) -> None:
-    out = tmp_path / "lake"
+def lake_run_past_its_first_cycle(out: Path, timesteps: int, cycles: int) -> subprocess.Popen[bytes]:
+    """A FrozenLake 4x4 `stlc run` in a child process, returned once its first cycle is on
+    disk (the run is still going: the tests below stop it there). Its stderr goes to
+    `out`'s sibling `stderr.txt` (a file, not a pipe nobody reads while it runs)."""
     cmd = [
         str(STLC),
         "run",
         str(TASKS / "frozenlake4x4.task"),
         "--set",
-        "learn.timesteps=16000",
+        f"learn.timesteps={timesteps}",
         "--set",
-        "learn.cycles=4",
+        f"learn.cycles={cycles}",
         "--out",
         str(out),
         "--no-progress",
     ]
     env = {**os.environ, "STLC_PYTHON": sys.executable}
-    p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out.parent / "stderr.txt", "wb") as err:
+        p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=err)
     state = out / "state.json"
     deadline = time.time() + 600
     while time.time() < deadline and p.poll() is None:
         if state.is_file() and json.loads(state.read_text())["cycle"] >= 1:
             break
         time.sleep(0.05)
-    assert p.poll() is None, "the run finished before it could be killed"
+    assert p.poll() is None, "the run finished before it could be stopped"
+    return p
+
+
+def test_kill_9_then_resume(tmp_path: Path) -> None:
+    out = tmp_path / "lake"
+    state = out / "state.json"
+    p = lake_run_past_its_first_cycle(out, timesteps=16000, cycles=4)
     time.sleep(0.5)  # somewhere inside the next cycle
     os.kill(p.pid, signal.SIGKILL)
     p.wait()
@@ -213,29 +224,11 @@ def test_sigterm_stops_a_run_like_ctrl_c(tmp_path: Path) -> None:
     # A run in the background (`nohup stlc run ... &`) ignores SIGINT: `kill PID` is how
     # it is stopped, and it must say how to go on, like Ctrl-C, not die without a word.
     out = tmp_path / "lake"
-    cmd = [
-        str(STLC),
-        "run",
-        str(TASKS / "frozenlake4x4.task"),
-        "--set",
-        "learn.timesteps=40000",
-        "--set",
-        "learn.cycles=10",
-        "--out",
-        str(out),
-        "--no-progress",
-    ]
-    env = {**os.environ, "STLC_PYTHON": sys.executable}
-    p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     state = out / "state.json"
-    deadline = time.time() + 600
-    while time.time() < deadline and p.poll() is None:
-        if state.is_file() and json.loads(state.read_text())["cycle"] >= 1:
-            break
-        time.sleep(0.05)
-    assert p.poll() is None, "the run finished before it could be stopped"
+    p = lake_run_past_its_first_cycle(out, timesteps=40000, cycles=10)
     p.send_signal(signal.SIGTERM)
-    _, err = p.communicate(timeout=120)
+    p.wait(timeout=120)
+    err = (tmp_path / "stderr.txt").read_text()
     assert p.returncode == 130, err
     assert f"interrupted: stlc run --resume {out} goes on from the last finished cycle" in err
     assert "Traceback" not in err
