@@ -153,6 +153,7 @@ mod tests {
                 "learn"
             ]
         );
-        assert!(o[0].children[9].children.iter().any(|k| k.name == "gamma"));
+        let learn = o[0].children.iter().find(|c| c.name == "learn").unwrap();
+        assert!(learn.children.iter().any(|k| k.name == "gamma"));
     }
 }
