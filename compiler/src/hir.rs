@@ -437,6 +437,10 @@ pub struct LearnConfig {
     pub eval_episodes: u32,
     pub eval_seeds: Vec<u64>,
     pub bc_epochs: u32,
+    pub bc_pretrain: u64,
+    pub bc_weight: f64,
+    pub bc_filter: bool,
+    pub bc_warmup: u64,
 }
 
 #[derive(Debug, Clone, PartialEq)]

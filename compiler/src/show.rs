@@ -382,6 +382,18 @@ pub fn text(task: &Task) -> String {
             "    final policy: the best cycle's, by its candidates' spec satisfaction (then mean PGA)"
         );
     }
+    if l.bc_pretrain > 0 || l.bc_weight > 0.0 || l.bc_warmup > 0 {
+        let _ = writeln!(
+            o,
+            "    behaviour cloning of the actor: {} pre-fit step{}, {} warm-up update{}; weight {} in the actor's loss{}",
+            l.bc_pretrain,
+            if l.bc_pretrain == 1 { "" } else { "s" },
+            l.bc_warmup,
+            if l.bc_warmup == 1 { "" } else { "s" },
+            l.bc_weight,
+            if l.bc_weight > 0.0 && l.bc_filter { " (Q-filtered)" } else { "" }
+        );
+    }
     o
 }
 
@@ -494,5 +506,9 @@ fn learn_json(task: &Task) -> serde_json::Value {
         "eval_episodes": task.learn.eval_episodes,
         "eval_seeds": task.learn.eval_seeds,
         "bc_epochs": task.learn.bc_epochs,
+        "bc_pretrain": task.learn.bc_pretrain,
+        "bc_weight": task.learn.bc_weight,
+        "bc_filter": task.learn.bc_filter,
+        "bc_warmup": task.learn.bc_warmup,
     })
 }

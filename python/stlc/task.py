@@ -209,6 +209,12 @@ class LearnConfig:
     eval_episodes: int
     eval_seeds: tuple[int, ...]
     bc_epochs: int = 200
+    # Behaviour cloning of the actor (SBX's SAC / TQC): pre-fit gradient steps, the
+    # weight of the term in the actor's loss, and whether that term is Q-filtered.
+    bc_pretrain: int = 0
+    bc_weight: float = 0.0
+    bc_filter: bool = True
+    bc_warmup: int = 0
 
 
 def _columns(

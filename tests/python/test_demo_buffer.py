@@ -126,15 +126,21 @@ def test_demo_buffer_and_sbx_need_an_off_policy_algorithm() -> None:
         assert "E0068" in str(e.value) and key in str(e.value)
 
 
-def read_curve(out: Path) -> list[dict[str, str]]:
-    with open(out / "curve.csv") as f:
+def read_csv(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
         return list(csv.DictReader(f))
 
 
+def read_curve(out: Path) -> list[dict[str, str]]:
+    return read_csv(out / "curve.csv")
+
+
 def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
-    """SBX TQC + HER + symmetric demonstrations, two cycles, then one more with --resume:
-    the checkpoint (SBX policy, buffer with its side set, tape) reads back, and the curve
-    goes on from where the run was."""
+    """SBX TQC + HER + symmetric demonstrations + behaviour cloning of the actor
+    (actor_bc.py), two cycles, then one more with --resume: the checkpoint (SBX policy,
+    buffer with its side set, tape) reads back, the curve goes on from where the run was,
+    the actor is pre-fitted on the fresh run only, and each cycle's metrics say how far
+    the actor is from the demonstrations."""
     out = tmp_path / "reach"
     env = {**os.environ, "STLC_PYTHON": sys.executable}
     sets = [
@@ -148,11 +154,15 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
         "learn.eval_episodes=2",
         "learn.eval_seeds=[17,18]",
         "learn.net=[64,64]",
+        "learn.bc_pretrain=200",
+        "learn.bc_warmup=150",
+        "learn.bc_weight=0.4",
     ]
     args = [a for s in sets for a in ("--set", s)]
     cmd = [str(STLC), "run", str(TASKS / "panda_reach.task"), *args, "--out", str(out), "--no-progress"]
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
     assert p.returncode == 0, p.stderr
+    assert (p.stdout + p.stderr).count("actor pre-fitted to") == 1
     rows = read_curve(out)
     # The untrained policy first, then every 200 steps.
     assert [int(r["timesteps"]) for r in rows] == [0, 200, 400, 600]
@@ -162,6 +172,9 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
     assert walls == sorted(walls) and walls[0] > 0
     s = json.loads((out / "summary.json").read_text())
     assert s["backend"] == "sbx" and s["demo_buffer"] == "symmetric"
+    assert (s["bc_pretrain"], s["bc_warmup"], s["bc_weight"], s["bc_filter"]) == (200, 150, 0.4, True)
+    for m in read_csv(out / "metrics.csv"):
+        assert float(m["bc_action_error"]) >= 0.0 and 0.0 <= float(m["bc_filter_pass"]) <= 1.0
     assert [int(r["timesteps"]) for r in s["curve"]] == [0, 200, 400, 600]
     for r in rows:
         assert 0.0 <= float(r["holds_reach"]) <= 1.0 and -1.0 <= float(r["robustness_reach"]) <= 1.0
@@ -187,7 +200,9 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
         timeout=900,
     )
     assert resumed.returncode == 0, resumed.stderr
+    assert "pre-fitted" not in resumed.stdout + resumed.stderr
     assert [int(r["timesteps"]) for r in read_curve(out)] == [0, 200, 400, 600, 800]
+    assert float(read_csv(out / "metrics.csv")[-1]["bc_action_error"]) >= 0.0
     assert json.loads((out / "summary.json").read_text())["timesteps"] == 900
 
 

@@ -390,6 +390,57 @@ impl BlockChecker<'_> {
                 }
             }
         }
+        // Behaviour cloning of the actor is built into SBX's jitted SAC/TQC update
+        // (python/stlc/learn/actor_bc.py): other algorithms and backends have no such term.
+        for key in ["bc_pretrain", "bc_weight", "bc_warmup"] {
+            let Some(set) = s.get(key).filter(|_| get.num(key, 0.0) > 0.0) else {
+                continue;
+            };
+            if let Some(algo) = algo.filter(|a| !a.off_policy()) {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::NeedsReplayBuffer,
+                        set.span,
+                        format!(
+                            "`{key}` clones the demonstrations into the actor of SAC or TQC, and `{}` is not one",
+                            algo.name()
+                        ),
+                    )
+                    .with_label("only for SAC and TQC")
+                    .with_secondary(s["algo"].span, "no such actor")
+                    .with_hint(format!("remove `{key}`, or use `algo = sac` or `algo = tqc`")),
+                );
+            } else if algo.is_some() && get.word("backend") != Some("sbx") {
+                let d = Diagnostic::error(
+                    Code::IncompatibleSettings,
+                    set.span,
+                    format!("`{key}` needs `backend = sbx`"),
+                )
+                .with_label("behaviour cloning is part of SBX's actor update")
+                .with_hint(format!("add `backend = sbx`, or remove `{key}`"));
+                self.sink.push(match s.get("backend") {
+                    Some(b) => d.with_secondary(b.span, "Stable-Baselines3 (torch)"),
+                    None => d,
+                });
+            }
+            if let Some(RewardSource::Env(r)) = reward.map(|r| r.source) {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::IncompatibleSettings,
+                        set.span,
+                        format!(
+                            "`{key}` cannot be used with `reward.source = env_{}`",
+                            r.name()
+                        ),
+                    )
+                    .with_label("clones the demonstrations into the actor")
+                    .with_note(
+                        "an environment-reward baseline trains on the environment's reward alone",
+                    )
+                    .with_hint(format!("remove `{key}` for the baseline")),
+                );
+            }
+        }
         // Prefilled demonstrations are stored as the transitions of one env, at positions
         // the reward tape shares with the buffer; SB3 stores one row per step of all envs.
         if let (Some(n), Some("prefill")) = (s.get("n_envs"), get.word("demo_buffer")) {
@@ -578,6 +629,10 @@ impl BlockChecker<'_> {
                 .ints("eval_seeds")
                 .unwrap_or_else(|| vec![0, 1, 2, 3, 4]),
             bc_epochs: get.int("bc_epochs", 200) as u32,
+            bc_pretrain: get.int("bc_pretrain", 0),
+            bc_weight: get.num("bc_weight", 0.0),
+            bc_filter: get.flag("bc_filter", true),
+            bc_warmup: get.int("bc_warmup", 0),
         })
     }
 }

@@ -239,6 +239,17 @@ def _run(
         if off_policy and lc.demo_buffer == "prefill":
             n = prefill(agent.replay_buffer, tape, training.episode_transitions(task, agent, venv, demos))
             log(f"replay buffer prefilled with {n} demonstration transitions")
+    bc: Any = None  # the demonstrated pairs the actor is cloned from (actor_bc.py)
+    if training.uses_actor_bc(task):
+        from . import actor_bc  # JAX: only for runs that use it
+
+        bc = actor_bc.attach(task, agent, venv, demos, seed)
+        if ck is None and int(lc.bc_pretrain) > 0:
+            before, after = actor_bc.pretrain(agent, bc, int(lc.bc_pretrain), venv)
+            log(
+                f"actor pre-fitted to {len(bc)} demonstrated actions in {lc.bc_pretrain} steps: "
+                f"mean squared error {before:.3f} -> {after:.3f}"
+            )
     curve = learning_curve.Curve.resume(rd.root / "curve.csv", task.spec_names, int(agent.num_timesteps))
     if int(lc.curve_every) > 0:
         curve.save()  # a resumed run's curve, cut back to its checkpoint
@@ -344,6 +355,10 @@ def _run(
             "reward_features": feat.mode,
             "reward_form": settings.form,
         }
+        if bc is not None:
+            # How far the actor is from the demonstrations, and on how many demonstrated
+            # states the critic prefers the demonstrated action (what the Q-filter passes).
+            row.update(bc.diagnose(agent))
         metrics.append(row)
         for k, v in row.items():
             if isinstance(v, (int, float)) and not isinstance(v, bool):
@@ -486,6 +501,10 @@ def _header(task: Any, seed: int, off_policy: bool) -> dict[str, Any]:
         "seed": seed,
         "backend": lc.backend if off_policy else "sb3",
         "demo_buffer": lc.demo_buffer if off_policy else "off",
+        "bc_pretrain": int(lc.bc_pretrain) if off_policy else 0,
+        "bc_weight": float(lc.bc_weight) if off_policy else 0.0,
+        "bc_filter": bool(lc.bc_filter),
+        "bc_warmup": int(lc.bc_warmup) if off_policy else 0,
     }
 
 

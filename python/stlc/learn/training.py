@@ -37,6 +37,7 @@ __all__ = [
     "RewardHolder",
     "RewardTape",
     "build_agent",
+    "uses_actor_bc",
     "build_vec_env",
     "is_off_policy",
     "policy_fn",
@@ -407,10 +408,24 @@ def use_threads(n: int) -> None:
             os.environ["XLA_FLAGS"] = f"{flags}{one} intra_op_parallelism_threads={n}".strip()
 
 
+def uses_actor_bc(task: Any) -> bool:
+    """Whether the task clones its demonstrations into the actor (actor_bc.py)."""
+    lc = task.learn
+    return is_off_policy(lc.algo) and (
+        int(getattr(lc, "bc_pretrain", 0)) > 0
+        or float(getattr(lc, "bc_weight", 0.0)) > 0
+        or int(getattr(lc, "bc_warmup", 0)) > 0
+    )
+
+
 def agent_class(task: Any) -> Any:
     """The SB3 / sb3-contrib / SBX class of the task's `learn.algo` and `learn.backend`."""
     algo = task.learn.algo
     if is_off_policy(algo) and getattr(task.learn, "backend", "sb3") == "sbx":
+        if uses_actor_bc(task):
+            from .actor_bc import bc_class
+
+            return bc_class(algo)
         import sbx
 
         return {"tqc": sbx.TQC, "sac": sbx.SAC}[algo]
