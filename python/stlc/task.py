@@ -213,7 +213,7 @@ class LearnConfig:
     # weight of the term in the actor's loss, and whether that term is Q-filtered.
     bc_pretrain: int = 0
     bc_weight: float = 0.0
-    bc_filter: bool = True
+    bc_filter: bool = False
     bc_warmup: int = 0
 
 

@@ -172,7 +172,7 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
     assert walls == sorted(walls) and walls[0] > 0
     s = json.loads((out / "summary.json").read_text())
     assert s["backend"] == "sbx" and s["demo_buffer"] == "symmetric"
-    assert (s["bc_pretrain"], s["bc_warmup"], s["bc_weight"], s["bc_filter"]) == (200, 150, 0.4, True)
+    assert (s["bc_pretrain"], s["bc_warmup"], s["bc_weight"], s["bc_filter"]) == (200, 150, 0.4, False)
     for m in read_csv(out / "metrics.csv"):
         assert float(m["bc_action_error"]) >= 0.0 and 0.0 <= float(m["bc_filter_pass"]) <= 1.0
     assert [int(r["timesteps"]) for r in s["curve"]] == [0, 200, 400, 600]

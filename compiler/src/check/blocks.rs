@@ -631,7 +631,7 @@ impl BlockChecker<'_> {
             bc_epochs: get.int("bc_epochs", 200) as u32,
             bc_pretrain: get.int("bc_pretrain", 0),
             bc_weight: get.num("bc_weight", 0.0),
-            bc_filter: get.flag("bc_filter", true),
+            bc_filter: get.flag("bc_filter", false),
             bc_warmup: get.int("bc_warmup", 0),
         })
     }

@@ -15,9 +15,11 @@ actor as well, each off by default (the paper's algorithm):
   pairs (s_d, a_d), as TD3+BC (Fujimoto & Gu 2021) adds to its actor loss. `s` is the
   critic's mean |Q| on those states (at least 1, no gradient), so β keeps its meaning
   while the learned reward, and with it Q's scale, changes at every refit. `m` is the
-  Q-filter (Nair et al. 2018, `bc_filter`): the term counts only on the states where the
-  critic rates the demonstrated action above the actor's, so the actor is not held to
-  demonstrations it has outgrown (two of Door's five committed demonstrations fail).
+  Q-filter (Nair et al. 2018, `bc_filter`, off by default): the term counts only on the
+  states where the critic rates the demonstrated action above the actor's, so the actor
+  is not held to demonstrations it has outgrown. Measured on Door, it passes almost
+  nothing: an actor trained to maximise the critic is rated above the demonstrations on
+  all but 0–0.5 % of their states after 20 000 steps, so the filter turns the term off.
 - **A warm-up** (`bc_warmup` actor updates at the start of a fresh run): the actor's loss
   is the squared error alone, unfiltered, while the critic learns the value of what the
   cloned actor does and the entropy coefficient falls from SAC's 1.0. Without it the
