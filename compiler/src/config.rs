@@ -290,7 +290,7 @@ pub const LEARN_KEYS: &[KeySpec] = &[
     KeySpec::new("eval_seeds", ValueKind::IntList { min: 0, max: MAX_SEED }, "Evaluation seeds (the evaluation environments are seeded apart from every training seed).", "[0, 1, 2, 3, 4]"),
     KeySpec::new("final_policy", ValueKind::Sym(&["last", "best"]), "The policy the final evaluation scores and `final/` keeps: `last` (the policy at the end of training, the paper's algorithm) or `best` (the policy of the cycle whose candidate rollouts satisfied all specs most often, ties broken by their mean PGA score: a selection by the task's own specs on training-seed rollouts, never by the evaluation seeds or the environment's reward).", "last"),
     KeySpec::new("bc_pretrain", int(0, MAX_STEPS), "Gradient steps of behaviour cloning that fit the actor to the demonstrations before the first env step (the demonstrations that satisfy every spec, or all when none does); 0 starts from a fresh actor. SAC and TQC on `backend = sbx`.", "0"),
-    KeySpec::new("bc_weight", NONNEG, "Weight of a behaviour-cloning term in the actor's loss at every update, scaled by the critic's mean |Q| on the demonstrated states (as TD3+BC): the squared distance between the actor's action and the demonstrated one; 0 is the paper's actor loss. SAC and TQC on `backend = sbx`.", "0"),
+    KeySpec::new("bc_weight", float(0.0, true, 1000.0, true), "Weight of a behaviour-cloning term in the actor's loss at every update, scaled by the critic's mean |Q| on the demonstrated states (as TD3+BC): the squared distance between the actor's action and the demonstrated one; 0 is the paper's actor loss; at most 1000 (TD3+BC's balance is 0.4, and a weight that large already leaves the critic no say). SAC and TQC on `backend = sbx`.", "0"),
     KeySpec::new("bc_filter", ValueKind::Bool, "Apply the behaviour-cloning term only on the demonstrated states where the critic rates the demonstrated action above the actor's (the Q-filter), so the actor can outgrow the demonstrator. Off by default: an actor trained to maximise the critic is rated above the demonstrations almost everywhere (Door: on 0–0.5 % of the demonstrated states after 20 000 steps, docs/algorithm.md), which turns the term off.", "false"),
     KeySpec::new("bc_warmup", int(0, MAX_STEPS), "Actor updates at the start of a fresh run in which the actor learns from the demonstrations alone (the behaviour-cloning term, unfiltered, without the critic's gradient), while the critic learns the value of what it does; after them the actor's loss is SAC's own plus the `bc_weight` term. SAC and TQC on `backend = sbx`.", "0"),
     KeySpec::new("bc_epochs", int(1, 1_000_000), "Epochs of behaviour cloning over the demonstrations (`algo = bc`).", "200"),
@@ -480,14 +480,25 @@ fn wrong_type(spec: &KeySpec, v: &Const, span: Span, what: &str) -> Diagnostic {
     .with_label(format!("expected {}", spec.kind.describe()))
 }
 
+/// A number as a message quotes it: `1e300`, not its 301 digits.
+fn quoted(n: f64) -> String {
+    let a = n.abs();
+    if a != 0.0 && !(1e-4..1e16).contains(&a) {
+        format!("{n:e}")
+    } else {
+        format!("{n}")
+    }
+}
+
 fn out_of_range(spec: &KeySpec, n: f64, span: Span, what: &str) -> Diagnostic {
     Diagnostic::error(
         Code::OutOfRange,
         span,
         format!(
-            "`{}` in {what} must be {}, found {n}",
+            "`{}` in {what} must be {}, found {}",
             spec.name,
-            spec.kind.describe()
+            spec.kind.describe(),
+            quoted(n)
         ),
     )
     .with_label("out of range")
