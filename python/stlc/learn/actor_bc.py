@@ -138,16 +138,49 @@ def _bc_term(actor_state: Any, params: Any, bc: BCArgs, q: Any) -> Any:
     return bc.weight * scale * (mask * err).mean()
 
 
-class BCSAC(sbx.SAC):  # type: ignore[misc]
-    """SBX's SAC with the demonstrations' term in its actor loss (`stlc_bc`)."""
+def _actor_step(
+    actor_state: Any, ent_coef_state: Any, observations: Any, bc: BCArgs, q: Any, noise_key: Any
+) -> Any:
+    """One actor update on SAC's loss (its keys, its Q through `q(obs, actions)`, (B,))
+    scaled by `bc.rl`, plus the term; traced inside the classes' jitted updates."""
+
+    def actor_loss(params: Any) -> Any:
+        dist = actor_state.apply_fn(params, observations)
+        actions = dist.sample(seed=noise_key)
+        log_prob = dist.log_prob(actions).reshape(-1, 1)
+        q_pi = q(observations, actions).reshape(-1, 1)
+        alpha = ent_coef_state.apply_fn({"params": ent_coef_state.params})
+        rl = (alpha * log_prob - q_pi).mean()
+        return bc.rl * rl + _bc_term(actor_state, params, bc, q), -log_prob.mean()
+
+    (loss, entropy), grads = jax.value_and_grad(actor_loss, has_aux=True)(actor_state.params)
+    return actor_state.apply_gradients(grads=grads), loss, entropy
+
+
+class _WithDemos:
+    """What SAC and TQC share: the pairs (`stlc_bc`, never saved) and a `train` that puts
+    them in `target_entropy`'s place for SBX's own `train`, and the float back after."""
 
     stlc_bc: DemoBC | None = None
 
     def train(self, gradient_steps: int, batch_size: int) -> None:
-        _train_with_bc(self, super().train, gradient_steps, batch_size)
+        bc = self.stlc_bc
+        if bc is None or not bc.active(self):
+            super().train(gradient_steps, batch_size)  # type: ignore[misc]
+            return
+        target_entropy = self.target_entropy  # type: ignore[has-type]
+        self.target_entropy = bc.args(self, target_entropy, batch_size)
+        try:
+            super().train(gradient_steps, batch_size)  # type: ignore[misc]
+        finally:
+            self.target_entropy = target_entropy
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "stlc_bc"]
+        return [*super()._excluded_save_params(), "stlc_bc"]  # type: ignore[misc]
+
+
+class BCSAC(_WithDemos, sbx.SAC):  # type: ignore[misc]
+    """SBX's SAC with the demonstrations' term in its actor loss (`stlc_bc`)."""
 
     def critic_value(self, obs: Any, actions: Any) -> np.ndarray:
         """The critics' smallest value of (obs, actions), as the actor loss reads it."""
@@ -188,29 +221,12 @@ class BCSAC(sbx.SAC):  # type: ignore[misc]
             values = qf_state.apply_fn(qf_state.params, obs, a, rngs={"dropout": dropout_key})
             return jnp.min(values, axis=0).reshape(-1)  # the smallest of the critics
 
-        def actor_loss(params: Any) -> Any:
-            dist = actor_state.apply_fn(params, observations)
-            actions = dist.sample(seed=noise_key)
-            log_prob = dist.log_prob(actions).reshape(-1, 1)
-            q_pi = q(observations, actions).reshape(-1, 1)
-            alpha = ent_coef_state.apply_fn({"params": ent_coef_state.params})
-            rl = (alpha * log_prob - q_pi).mean()
-            return bc.rl * rl + _bc_term(actor_state, params, bc, q), -log_prob.mean()
-
-        (loss, entropy), grads = jax.value_and_grad(actor_loss, has_aux=True)(actor_state.params)
-        return actor_state.apply_gradients(grads=grads), qf_state, loss, key, entropy
+        actor_state, loss, entropy = _actor_step(actor_state, ent_coef_state, observations, bc, q, noise_key)
+        return actor_state, qf_state, loss, key, entropy
 
 
-class BCTQC(sbx.TQC):  # type: ignore[misc]
+class BCTQC(_WithDemos, sbx.TQC):  # type: ignore[misc]
     """SBX's TQC with the demonstrations' term in its actor loss (`stlc_bc`)."""
-
-    stlc_bc: DemoBC | None = None
-
-    def train(self, gradient_steps: int, batch_size: int) -> None:
-        _train_with_bc(self, super().train, gradient_steps, batch_size)
-
-    def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "stlc_bc"]
 
     def critic_value(self, obs: Any, actions: Any) -> np.ndarray:
         """The mean of both critics' quantiles at (obs, actions), as the actor loss reads it."""
@@ -261,30 +277,8 @@ class BCTQC(sbx.TQC):  # type: ignore[misc]
             q2 = qf1_state.apply_fn(qf2_state.params, obs, a, rngs={"dropout": dropout_key_2})
             return (q1.mean(axis=-1) + q2.mean(axis=-1)) / 2
 
-        def actor_loss(params: Any) -> Any:
-            dist = actor_state.apply_fn(params, observations)
-            actions = dist.sample(seed=noise_key)
-            log_prob = dist.log_prob(actions).reshape(-1, 1)
-            q_pi = q(observations, actions).reshape(-1, 1)
-            alpha = ent_coef_state.apply_fn({"params": ent_coef_state.params})
-            rl = (alpha * log_prob - q_pi).mean()
-            return bc.rl * rl + _bc_term(actor_state, params, bc, q), -log_prob.mean()
-
-        (loss, entropy), grads = jax.value_and_grad(actor_loss, has_aux=True)(actor_state.params)
-        return actor_state.apply_gradients(grads=grads), (qf1_state, qf2_state), loss, key, entropy
-
-
-def _train_with_bc(agent: Any, train: Any, gradient_steps: int, batch_size: int) -> None:
-    bc = agent.stlc_bc
-    if bc is None or not bc.active(agent):
-        train(gradient_steps, batch_size)
-        return
-    target_entropy = agent.target_entropy
-    agent.target_entropy = bc.args(agent, target_entropy, batch_size)
-    try:
-        train(gradient_steps, batch_size)
-    finally:
-        agent.target_entropy = target_entropy
+        actor_state, loss, entropy = _actor_step(actor_state, ent_coef_state, observations, bc, q, noise_key)
+        return actor_state, (qf1_state, qf2_state), loss, key, entropy
 
 
 def bc_class(algo: str) -> type[Any]:
