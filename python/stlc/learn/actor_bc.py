@@ -103,9 +103,6 @@ class DemoBC:
         a = np.asarray(obs, dtype=np.float32)
         return a.reshape(len(a), -1)
 
-    def diagnose(self, agent: Any) -> dict[str, float]:
-        return diagnose(agent, self)
-
     def warming_up(self, agent: Any) -> bool:
         return int(agent._n_updates) < self.warmup
 
@@ -338,14 +335,19 @@ def _fit(actor_state: Any, obs: Any, actions: Any, key: Any, steps: int, batch: 
     return jax.lax.fori_loop(0, steps, one, (actor_state, key))[0]
 
 
+def _actor_actions(agent: Any, bc: DemoBC) -> tuple[Any, np.ndarray]:
+    """The demonstrated states as the actor sees them, and its deterministic actions there."""
+    st = agent.policy.actor_state
+    obs = jnp.asarray(bc.flat(agent))
+    return obs, np.asarray(st.apply_fn(st.params, obs).mode())
+
+
 def action_error(agent: Any, bc: DemoBC) -> float:
     """Mean squared distance between the actor's deterministic action and the
     demonstrated one, over all pairs (what the pre-fit minimises)."""
     if len(bc) == 0:
         return float("nan")
-    st = agent.policy.actor_state
-    pi = st.apply_fn(st.params, bc.flat(agent)).mode()
-    return float(np.mean((np.asarray(pi) - bc.actions) ** 2))
+    return float(np.mean((_actor_actions(agent, bc)[1] - bc.actions) ** 2))
 
 
 def diagnose(agent: Any, bc: DemoBC) -> dict[str, float]:
@@ -355,9 +357,7 @@ def diagnose(agent: Any, bc: DemoBC) -> dict[str, float]:
     lets the term count on)."""
     if len(bc) == 0:
         return {"bc_action_error": float("nan"), "bc_filter_pass": float("nan")}
-    st = agent.policy.actor_state
-    obs = jnp.asarray(bc.flat(agent))
-    pi = np.asarray(st.apply_fn(st.params, obs).mode())
+    obs, pi = _actor_actions(agent, bc)
     q_demo = agent.critic_value(obs, jnp.asarray(bc.actions))
     q_pi = agent.critic_value(obs, jnp.asarray(pi))
     return {

@@ -358,7 +358,9 @@ def _run(
         if bc is not None:
             # How far the actor is from the demonstrations, and on how many demonstrated
             # states the critic prefers the demonstrated action (what the Q-filter passes).
-            row.update(bc.diagnose(agent))
+            from .actor_bc import diagnose
+
+            row.update(diagnose(agent, bc))
         metrics.append(row)
         for k, v in row.items():
             if isinstance(v, (int, float)) and not isinstance(v, bool):
