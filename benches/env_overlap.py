@@ -18,15 +18,14 @@ an idle machine: the overlap needs the second core. No thresholds.
 from __future__ import annotations
 
 import argparse
-import os
 import time
 from pathlib import Path
 from typing import Any
 
-# One XLA thread, as `stlc run`'s default `threads = 1`; read when JAX starts.
-os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")
-for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-    os.environ.setdefault(var, "1")
+from stlc.learn import training
+
+# One thread for torch, BLAS and XLA, as `stlc run`'s default `threads = 1`; before JAX starts.
+training.use_threads(1)
 
 import sbx  # noqa: E402
 import stlc  # noqa: E402
