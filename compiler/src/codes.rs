@@ -150,7 +150,7 @@ codes! {
     ConflictingSettings = "E0067", Error, "conflicting settings",
         "Two settings say the same thing in different ways, so one of them would be ignored. `demos.source = file(\"x.npz\")` names the file the demonstrations are read from, which is also where they are stored: do not give `demos.path` as well.";
     NeedsReplayBuffer = "E0068", Error, "setting needs an off-policy algorithm",
-        "`learn.backend = sbx` `learn.demo_buffer`, `learn.bc_pretrain`, `learn.bc_warmup` and `learn.bc_weight` concern the replay buffer and the update of SAC and TQC; A2C and PPO learn from fresh rollouts and always run on Stable-Baselines3.";
+        "`learn.backend = sbx`, `learn.demo_buffer`, `learn.overlap`, `learn.bc_pretrain`, `learn.bc_warmup` and `learn.bc_weight` concern the replay buffer and the update of SAC and TQC; A2C and PPO learn from fresh rollouts and always run on Stable-Baselines3.";
     IncompatibleSettings = "E0069", Error, "settings that cannot be combined",
         "Two learn settings that each work alone but not together: `demo_buffer = prefill` stores the demonstrations as the transitions of one training env, so it needs `n_envs = 1` (`symmetric` works with any number); `device` chooses torch's device, which SBX (`backend = sbx`, JAX) does not use; `bc_pretrain`, `bc_warmup` and `bc_weight` are built into SBX's update, so they need `backend = sbx`; an environment-reward baseline (`reward.source = env_dense | env_sparse`) takes neither the demonstrations in the buffer nor behaviour cloning.";
     // ---- command line

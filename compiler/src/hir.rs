@@ -430,6 +430,7 @@ pub struct LearnConfig {
     pub threads: u32,
     pub device: Device,
     pub n_envs: u32,
+    pub overlap: bool,
     pub demo_buffer: DemoBuffer,
     pub final_policy: FinalPolicy,
     pub curve_every: u64,

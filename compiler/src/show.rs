@@ -360,6 +360,12 @@ pub fn text(task: &Task) -> String {
         if l.n_envs == 1 { "" } else { "s" },
         l.demo_buffer.name()
     );
+    if l.overlap {
+        let _ = writeln!(
+            o,
+            "    overlap: the env steps in a worker process while each policy update runs"
+        );
+    }
     let _ = writeln!(
         o,
         "    evaluation: {} episodes × seeds {:?}{}",
@@ -499,6 +505,7 @@ fn learn_json(task: &Task) -> serde_json::Value {
         "threads": task.learn.threads,
         "device": task.learn.device.name(),
         "n_envs": task.learn.n_envs,
+        "overlap": task.learn.overlap,
         "demo_buffer": task.learn.demo_buffer.name(),
         "final_policy": task.learn.final_policy.name(),
         "curve_every": task.learn.curve_every,

@@ -215,6 +215,8 @@ class LearnConfig:
     bc_weight: float = 0.0
     bc_filter: bool = False
     bc_warmup: int = 0
+    # Step the training env in a worker while the off-policy update runs (learn/overlap.py).
+    overlap: bool = False
 
 
 def _columns(

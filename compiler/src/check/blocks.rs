@@ -370,8 +370,11 @@ impl BlockChecker<'_> {
             }
         }
         if let Some(algo) = algo.filter(|a| !a.off_policy()) {
-            for (key, off) in [("backend", "sb3"), ("demo_buffer", "off")] {
-                if let (Some(set), Some(word)) = (s.get(key), get.word(key)) {
+            // `overlap` too: an on-policy rollout has no update to run during its steps.
+            let overlap = get.flag("overlap", false).then_some("true");
+            for (key, off) in [("backend", "sb3"), ("demo_buffer", "off"), ("overlap", "false")] {
+                let value = if key == "overlap" { overlap } else { get.word(key) };
+                if let (Some(set), Some(word)) = (s.get(key), value) {
                     if word != off {
                         self.sink.push(
                             Diagnostic::error(
@@ -613,6 +616,7 @@ impl BlockChecker<'_> {
                 _ => Device::Cpu,
             },
             n_envs: get.int("n_envs", if algo.off_policy() { 1 } else { 8 }) as u32,
+            overlap: get.flag("overlap", false),
             demo_buffer: match get.word("demo_buffer") {
                 Some("prefill") => DemoBuffer::Prefill,
                 Some("symmetric") => DemoBuffer::Symmetric,

@@ -491,7 +491,7 @@ def chosen_cycle(task: Any, metrics: Sequence[Mapping[str, Any]]) -> int | None:
 
 def _header(task: Any, seed: int, off_policy: bool) -> dict[str, Any]:
     """What summary.json and report.md say about the run's set-up."""
-    from . import methods
+    from . import methods, training
 
     lc = task.learn
     return {
@@ -507,6 +507,7 @@ def _header(task: Any, seed: int, off_policy: bool) -> dict[str, Any]:
         "bc_weight": float(lc.bc_weight) if off_policy else 0.0,
         "bc_filter": bool(lc.bc_filter),
         "bc_warmup": int(lc.bc_warmup) if off_policy else 0,
+        "overlap": training.overlaps(task),
     }
 
 

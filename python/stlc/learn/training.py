@@ -317,11 +317,18 @@ def n_envs_for(task: Any) -> int:
     return int(n) if n is not None else (1 if is_off_policy(task.learn.algo) else 8)
 
 
+def overlaps(task: Any) -> bool:
+    """`learn.overlap`: the env steps in a worker while the update runs (overlap.py).
+    The checker allows it for off-policy algorithms only."""
+    return bool(getattr(task.learn, "overlap", False)) and is_off_policy(task.learn.algo)
+
+
 def in_workers(task: Any) -> bool:
     """Whether the training envs step in worker processes (SubprocVecEnv): for more than
     one env, except FrozenLake's (gymnasium toy text), whose step costs microseconds,
-    less than a round trip to a worker."""
-    return n_envs_for(task) > 1 and task.env.kind != "gymnasium"
+    less than a round trip to a worker; and always for `learn.overlap`, which needs the
+    env in another process to step it during the update."""
+    return (n_envs_for(task) > 1 and task.env.kind != "gymnasium") or overlaps(task)
 
 
 def _worker_env(task: Any, seed: int, holder: RewardHolder, settings: EnvSettings) -> Any:
@@ -344,6 +351,14 @@ def build_vec_env(task: Any, seed: int, holder: RewardHolder) -> Any:
     fns = [env_fn(i) for i in range(n)]
     venv: Any = SubprocVecEnv(fns) if in_workers(task) else DummyVecEnv(fns)
     venv.seed(seed)
+    if overlaps(task):
+        from .overlap import UpdateGate
+
+        # HER's virtual rewards during an update, from the run's own copy of the reward
+        # model; the environment-reward baseline's come from its env, after the step.
+        learned_her = bool(task.learn.her) and task.reward.source.kind != "env"
+        local = {"compute_reward": goal_reward(holder, task, settings.shaping_gamma)} if learned_her else {}
+        venv = UpdateGate(venv, local)
     discrete_obs = task.env.kind == "gymnasium"
     return VecNormalize(
         venv,
@@ -363,7 +378,7 @@ def set_reward_model(venv: Any, holder: RewardHolder, model: Any, feat: Any, off
     from .features import FeatureModel
 
     holder.model = FeatureModel(model, feat, offset)
-    if holder.constant or not isinstance(getattr(venv, "venv", venv), SubprocVecEnv):
+    if holder.constant or not isinstance(getattr(venv, "unwrapped", venv), SubprocVecEnv):
         return
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "reward_model.npz"
@@ -419,7 +434,17 @@ def uses_actor_bc(task: Any) -> bool:
 
 
 def agent_class(task: Any) -> Any:
-    """The SB3 / sb3-contrib / SBX class of the task's `learn.algo` and `learn.backend`."""
+    """The SB3 / sb3-contrib / SBX class of the task's `learn.algo` and `learn.backend`,
+    with its updates overlapped with the env's steps for `learn.overlap`."""
+    cls = _algorithm_class(task)
+    if overlaps(task):
+        from .overlap import overlapped
+
+        return overlapped(cls)
+    return cls
+
+
+def _algorithm_class(task: Any) -> Any:
     algo = task.learn.algo
     if is_off_policy(algo) and getattr(task.learn, "backend", "sb3") == "sbx":
         if uses_actor_bc(task):
