@@ -1,5 +1,5 @@
-"""Would stepping the env in a worker process, overlapped with the gradient update, make
-off-policy training faster? The issue's throughput candidate, measured before it is built.
+"""Does stepping the env in a worker process, overlapped with the gradient update, make
+off-policy training faster? `learn.overlap`, measured raw and as `stlc run` runs it.
 
     .venv/bin/python benches/env_overlap.py [--task tasks/door.task] [--steps N]
 
@@ -10,9 +10,11 @@ task's env, three ways in the same run:
 - `overlapped`: the env in the worker steps while the update runs (`step_async`, update,
   `step_wait`); the action then comes from the policy one update older, which an
   off-policy learner does not mind.
-Prints steps/s for each, the update alone in ms, and the ratios to `in-process`. The bare
-env, no reward model or STL layers (benches/alstl_overhead.py measures those). Run it on
-an idle machine: the overlap needs the second core. No thresholds.
+Then the same two ways through `stlc run`'s own training env and agent (the task's
+settings: its learned-reward and STL layers, its replay buffer), `learn.overlap = false`
+against `true`, which is what the setting buys (the reward model unfitted, so it pays 0).
+Prints steps/s for each, the update alone in ms, and the ratios. Run it on an idle
+machine: the overlap needs the second core. No thresholds.
 """
 
 from __future__ import annotations
@@ -87,6 +89,20 @@ def _update_ms(agent: Any, n: int = 200) -> float:
     return 1000 * (time.perf_counter() - start) / n
 
 
+def _stlc_rate(task_path: str, overlap: bool, steps: int) -> float:
+    """Steps/s of `learn` on the training env and agent `stlc run` builds for the task."""
+    task = stlc.load(task_path, overrides=[f"learn.overlap={str(overlap).lower()}"])  # type: ignore[call-arg]
+    holder = training.RewardHolder.for_task(task)
+    venv = training.build_vec_env(task, 3, holder)
+    agent = training.build_agent(task, venv, 0, None)
+    agent.learn(400)  # a filled buffer and a compiled update
+    start = time.perf_counter()
+    agent.learn(steps, reset_num_timesteps=False)
+    rate = steps / (time.perf_counter() - start)
+    venv.close()
+    return rate
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default=str(ROOT / "tasks/door.task"))
@@ -109,6 +125,8 @@ def main() -> None:
     print(f"{Path(args.task).name}, {args.steps} steps each; the update alone {update:.1f} ms")
     for name, rate in rates.items():
         print(f"{name:>12}: {rate:6.1f} steps/s  ({rate / rates['in-process']:.2f}x in-process)")
+    off, on = (_stlc_rate(args.task, overlap, args.steps) for overlap in (False, True))
+    print(f"stlc's env and agent: learn.overlap = false {off:6.1f} steps/s, true {on:6.1f} ({on / off:.2f}x)")
 
 
 if __name__ == "__main__":

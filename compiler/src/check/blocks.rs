@@ -370,10 +370,14 @@ impl BlockChecker<'_> {
             }
         }
         if let Some(algo) = algo.filter(|a| !a.off_policy()) {
-            // `overlap` too: an on-policy rollout has no update to run during its steps.
+            // `overlap` too: an on-policy rollout has no update to run while its env steps.
             let overlap = get.flag("overlap", false).then_some("true");
-            for (key, off) in [("backend", "sb3"), ("demo_buffer", "off"), ("overlap", "false")] {
-                let value = if key == "overlap" { overlap } else { get.word(key) };
+            let off_policy_only = [
+                ("backend", get.word("backend"), "sb3"),
+                ("demo_buffer", get.word("demo_buffer"), "off"),
+                ("overlap", overlap, "false"),
+            ];
+            for (key, value, off) in off_policy_only {
                 if let (Some(set), Some(word)) = (s.get(key), value) {
                     if word != off {
                         self.sink.push(
