@@ -137,3 +137,33 @@ def test_an_overlapped_her_run_learns_its_reward_and_resumes(tmp_path: Path) -> 
     # first steps, before any fit, by a model that does not exist yet: 0 plus the bonus),
     # and relabelled with it: the stored rewards vary, as a constant reward would not.
     assert np.ptp(buf.rewards[:200]) > 0
+
+
+INLINE_PROBE = """
+import hashlib, sys
+import numpy as np
+from stlc.learn import training
+training.use_threads(1)
+if sys.argv[1] == "inline":
+    training.jax_inline()
+import gymnasium as gym, jax, sbx
+agent = sbx.TQC("MlpPolicy", gym.make("Pendulum-v1"), batch_size=64, learning_starts=100,
+                policy_kwargs={"net_arch": [64, 64]}, seed=0, verbose=0)
+agent.learn(400)
+leaves = jax.tree_util.tree_leaves((agent.policy.actor_state.params, agent.policy.qf1_state.params))
+print(hashlib.sha1(b"".join(np.asarray(x).tobytes() for x in leaves)).hexdigest())
+"""
+
+
+def test_inline_xla_dispatch_learns_the_same_parameters() -> None:
+    """`training.jax_inline` changes where XLA runs an update, not what it computes: SBX's
+    TQC ends 400 steps (300 updates) with the same actor and critics bit for bit."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "python")}
+    out = [
+        subprocess.run(
+            [sys.executable, "-c", INLINE_PROBE, mode], capture_output=True, text=True, env=env, timeout=300
+        )
+        for mode in ("async", "inline")
+    ]
+    assert all(r.returncode == 0 for r in out), [r.stderr[-2000:] for r in out]
+    assert out[0].stdout.split()[-1] == out[1].stdout.split()[-1]

@@ -116,11 +116,18 @@ def test_killed_sweep_resumes_only_unfinished_trials(tmp_path: Path) -> None:
         start_new_session=True,
     )
     trials = [out / "trials" / "task" / f"seed{s}" for s in range(4)]
+
+    def finished() -> dict[Path, int]:
+        """The trials with a summary, and when it was written."""
+        return {t: (t / "summary.json").stat().st_mtime_ns for t in trials if (t / "summary.json").is_file()}
+
     try:
         deadline = time.time() + 300
-        while time.time() < deadline and not (trials[0] / "summary.json").is_file():
+        # Ray starts the trials in an order of its own (under load, seed 0 is not always
+        # first): wait for whichever finishes first.
+        while time.time() < deadline and not finished():
             time.sleep(0.5)
-        assert (trials[0] / "summary.json").is_file(), "the first trial did not finish"
+        assert finished(), "no trial finished"
         # Ctrl-C, as a terminal sends it: to the sweep, its Ray and every trial's process.
         os.killpg(p.pid, signal.SIGINT)
         _, err = p.communicate(timeout=120)
@@ -130,14 +137,12 @@ def test_killed_sweep_resumes_only_unfinished_trials(tmp_path: Path) -> None:
         p.wait()
     assert p.returncode == 130, err
     assert "Traceback" not in err and "interrupted: " in err and "--resume runs the other" in err
-    kept = (trials[0] / "summary.json").stat().st_mtime_ns
-    assert not (trials[3] / "summary.json").exists()
+    kept = finished()
+    assert 1 <= len(kept) < 4
     p2 = run_sweep("--out", str(out), "--resume")
     assert p2.returncode == 0, p2.stderr
-    done_before = [t for t in trials if (t / "summary.json").stat().st_mtime_ns <= kept]
-    assert trials[0] in done_before
-    assert f"{len(done_before)} finished, {4 - len(done_before)} to run" in p2.stderr
-    assert (trials[0] / "summary.json").stat().st_mtime_ns == kept  # not run again
+    assert f"{len(kept)} finished, {4 - len(kept)} to run" in p2.stderr
+    assert {t: finished()[t] for t in kept} == kept  # not run again
     doc = sweep_json(out)
     assert [t["status"] for t in doc["trials"]] == ["finished"] * 4
     assert doc["variants"][0]["n"] == 4
