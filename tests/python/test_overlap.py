@@ -23,6 +23,7 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import SubprocVecEnv
 from stlc.learn import training
 from stlc.learn.overlap import UpdateGate, gate_of, overlapped
+from test_run_progress import SHORT_REACH, run_cli, sets
 
 ROOT = Path(__file__).resolve().parents[2]
 REACH = ROOT / "tasks" / "panda_reach.task"
@@ -90,38 +91,12 @@ def test_an_overlapped_sac_makes_every_update_of_sb3s_loop() -> None:
     assert counts[0] == counts[1] == (300, 200, 300)
 
 
-def run_cli(*args: str, crash: str | None = None) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "python")}
-    env.pop("STLC_LEARN_CRASH_AT", None)
-    if crash:
-        env["STLC_LEARN_CRASH_AT"] = crash
-    return subprocess.run(
-        [sys.executable, "-m", "stlc.learn", "run", *args],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd=ROOT,
-        timeout=600,
-    )
-
-
 def test_an_overlapped_her_run_learns_its_reward_and_resumes(tmp_path: Path) -> None:
     """PandaReach, SAC + HER with the learned reward and `learn.overlap`: HER's virtual
     rewards during an update come from the run's own reward model, the worker's env pays the
     same learned reward, and the run resumes after a kill."""
     out = tmp_path / "reach"
-    values = [
-        "learn.overlap=true",
-        "learn.timesteps=200",
-        "learn.cycles=2",
-        "learn.learning_starts=50",
-        "learn.replay_size=1000",
-        "learn.batch=32",
-        "learn.eval_episodes=1",
-        "learn.eval_seeds=[0]",
-        "learn.candidate_size=1",
-    ]
-    args = [a for v in values for a in ("--set", v)]
+    args = sets([*SHORT_REACH, "learn.overlap=true"])
     r = run_cli(str(REACH), *args, "--out", str(out), "--no-progress", crash="cycle-written:2")
     assert r.returncode == 86, r.stderr
     r = run_cli("--resume", str(out), "--no-progress")

@@ -309,21 +309,25 @@ def test_a_gpu_torch_cannot_see_is_one_line(tmp_path: Path, capsys: Any) -> None
     assert not (out / "config.json").exists()  # refused before anything was written
 
 
+#: PandaReach SAC + HER in two cycles of 100 steps, the smallest settings that still train
+#: (test_overlap.py runs it too).
+SHORT_REACH = [
+    "learn.timesteps=200",
+    "learn.cycles=2",
+    "learn.learning_starts=50",
+    "learn.replay_size=1000",
+    "learn.batch=32",
+    "learn.eval_episodes=1",
+    "learn.eval_seeds=[0]",
+    "learn.candidate_size=1",
+]
+
+
 def test_two_envs_in_workers_with_her_resume(tmp_path: Path) -> None:
     """PandaReach, SAC + HER (the shaped-reward HER buffer, the reward tape, VecNormalize)
     with 2 envs in worker processes: killed while committing cycle 2, resumed to the end."""
     out = tmp_path / "reach"
-    values = [
-        "learn.timesteps=200",
-        "learn.cycles=2",
-        "learn.n_envs=2",
-        "learn.learning_starts=50",
-        "learn.replay_size=1000",
-        "learn.batch=32",
-        "learn.eval_episodes=1",
-        "learn.eval_seeds=[0]",
-        "learn.candidate_size=1",
-    ]
+    values = [*SHORT_REACH, "learn.n_envs=2"]
     r = run_cli(str(REACH), *sets(values), "--out", str(out), "--no-progress", crash="cycle-written:2")
     assert r.returncode == 86, r.stderr
     r = run_cli("--resume", str(out), "--no-progress")
