@@ -429,9 +429,8 @@ def jax_inline() -> None:
     steps whose results Python reads back at once (its loss logging), so the async
     dispatch buys nothing and costs a thread switch per step: measured 10–15 % less wall
     and CPU time per TQC update (net [256, 256], batch 256, one thread), and the same
-    parameters bit for bit (tests/python/test_overlap.py). It also leaves the second core
-    to an env worker (`learn.overlap`). Effective before JAX's CPU backend starts, which
-    the run's first SBX agent does."""
+    parameters bit for bit (tests/python/test_overlap.py). Effective before JAX's CPU
+    backend starts, which the run's first SBX agent does."""
     import jax
 
     jax.config.update("jax_cpu_enable_async_dispatch", False)
