@@ -238,6 +238,29 @@ def test_sigterm_stops_a_run_like_ctrl_c(tmp_path: Path) -> None:
     assert (out / "cycles" / f"cycle_{done:03d}" / "policy.zip").is_file()
 
 
+def test_an_interrupt_handled_inside_a_string_exec_still_exits_130(tmp_path: Path) -> None:
+    # The stop can land while a dataclass is being built (exec of a string); CPython then
+    # remembers the interrupt and `python -m` exits by SIGINT (-2) after a clean 130. This
+    # is the shape of `python -m stlc.learn`: the interrupt is handled, `exit_status` makes
+    # CPython forget it. Without it this CPython exits -2 here.
+    (tmp_path / "stopped.py").write_text(
+        "import sys\n"
+        "from stlc.learn.__main__ import exit_status\n"
+        "try:\n"
+        "    exec('raise KeyboardInterrupt')\n"
+        "except KeyboardInterrupt:\n"
+        "    pass\n"
+        "sys.exit(exit_status(130) if sys.argv[1] == 'fixed' else 130)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])}
+    fixed = subprocess.run([sys.executable, "-m", "stopped", "fixed"], env=env, cwd=tmp_path)
+    assert fixed.returncode == 130
+    bare = subprocess.run([sys.executable, "-m", "stopped", "bare"], env=env, cwd=tmp_path)
+    # What the helper works around, on the CPython this project pins (3.11).
+    if sys.version_info[:2] == (3, 11):
+        assert bare.returncode == -signal.SIGINT
+
+
 def test_bad_inputs_get_clear_messages(tmp_path: Path) -> None:
     broken = ROOT / "tests/fixtures/diagnostics/18_unknown_obs_field.task"
     r = stlc_run(str(broken), out=tmp_path / "a", check=False)

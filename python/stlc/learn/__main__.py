@@ -238,5 +238,18 @@ def _one_line(e: BaseException) -> str:
     return text or type(e).__name__
 
 
+def exit_status(code: int) -> int:
+    """`code`, once CPython has been told that every interrupt so far was handled.
+
+    CPython keeps one process-wide flag that makes `python -m` exit by SIGINT (status -2,
+    whatever `sys.exit` says) once a KeyboardInterrupt has left code run from a string:
+    `exec(str)`, which dataclasses and namedtuple use to build their methods. A run stopped
+    while matplotlib's first import was making a dataclass printed how to resume and then
+    died by SIGINT instead of exiting 130. Each `exec` of a string clears that flag before
+    it runs, so an empty one forgets the interrupts this module has already handled."""
+    exec("")
+    return code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(exit_status(main()))
