@@ -166,6 +166,29 @@ def test_off_policy_kill_between_buffer_and_state(tmp_path: Path, point: str) ->
     _assert_buffer_matches_policy(out, 2)
 
 
+def test_the_environment_reward_baseline_fits_no_reward_and_resumes(tmp_path: Path) -> None:
+    """The baseline trains on the env's reward: it fits no reward model (it would reach
+    nothing and cost it the fit's wall time), saves none, and still resumes, off-policy
+    with HER, from a kill in its last cycle's commit."""
+    out = tmp_path / "reach_env"
+    args = sets([*REACH_SETS, "reward.source=env_sparse", "learn.demo_buffer=off"])
+    r = subprocess_run(str(REACH), *args, "--out", str(out), crash="cycle-written:2")
+    assert r.returncode == 86, r.stderr
+    r = subprocess_run("--resume", str(out))
+    assert r.returncode == 0, r.stderr
+    assert read(out / "summary.json")["timesteps"] == 200
+    for c in (1, 2):
+        d = out / "cycles" / f"cycle_{c:03d}"
+        assert (d / "policy.zip").is_file() and not (d / "reward_model.npz").exists()
+        assert read(d / "cycle.json")["reward_points"] == 0
+    assert not (out / "final" / "reward_model.npz").exists()
+    # What it was trained on: the env's sparse reward (-1 a step, 0 at the goal).
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    buf = load_from_pkl(str(out / "cycles" / "cycle_002" / "replay.pkl"))
+    assert set(np.unique(buf.rewards[: buf.pos])) <= {-1.0, 0.0}
+
+
 def _assert_buffer_matches_policy(out: Path, c: int) -> None:
     from stable_baselines3.common.save_util import load_from_pkl
 

@@ -77,7 +77,8 @@ def _cycle_writer(
     c = int(record["cycle"])
 
     def fill(d: Path) -> None:
-        model_r.save(d / "reward_model.npz")
+        if model_r is not None:  # None: the environment-reward baseline fits none
+            model_r.save(d / "reward_model.npz")
         agent.save(str(d / "policy.zip"))
         venv.save(str(d / "vecnormalize.pkl"))
         if off_policy:
@@ -165,6 +166,11 @@ def _run(
     say_warning = warn
     rd = RunDir(out)
     lc = task.learn
+    # The environment-reward baseline trains on the env's own reward: its envs carry no
+    # learned reward and its buffer no reward tape, so a reward model fitted for it would
+    # reach nothing and only cost it the wall time AL-STL's fit costs (minutes a cycle
+    # with Pick-and-Place's GP), which its curve against wall seconds would then show.
+    learns_reward = task.reward.source.kind != "env"
     # One thread by default: the reward model predicts one state per env step, and BLAS
     # threads only add wake-up latency to such small products (measured 4–5× slower
     # under load); docs/algorithm.md has the numbers for the policy update.
@@ -228,7 +234,8 @@ def _run(
     done_cycles, planned = 0, 0
     if ck is not None:
         venv, agent, tape, frontier = ck.venv, ck.agent, ck.tape, ck.frontier
-        training.set_reward_model(venv, holder, ck.reward_model, feat, settings.offset)
+        if ck.reward_model is not None:
+            training.set_reward_model(venv, holder, ck.reward_model, feat, settings.offset)
         metrics, wall_before, converged, done_cycles = ck.metrics, ck.wall_s, ck.converged, ck.cycle
         planned = ck.planned_steps if ck.planned_steps is not None else _planned_before(rd, lc, done_cycles)
     else:
@@ -279,7 +286,7 @@ def _run(
     # TensorBoard: each finished episode's specs, PGA, success and environment return
     # (STLCallback), and the learned reward's mean under its own name.
     logged: list[Any] = [STLCallback()]
-    if task.reward.source.kind != "env":
+    if learns_reward:
         logged.append(training.learned_reward_callback())
     for c in range(first, lc.cycles + 1):
         t0 = time.time()
@@ -294,11 +301,16 @@ def _run(
         # the violating example in the data. Ranking is over the whole pool.
         seen = {_fingerprint(f) for f in frontier}
         pool = [*frontier, *(d for d in demos if _fingerprint(d) not in seen)]
-        data = infer_rewards(task, pool, weights, rng=np.random.default_rng(seed + c), density=False)
-        model_r = make_reward_model(task, seed=seed + c)
-        fit = model_r.fit(feat(data.X), data.y)
-        training.set_reward_model(venv, holder, model_r, feat, settings.offset)
-        relabelled = training.relabel(agent, tape, holder, settings.shaping_gamma)
+        model_r: Any = None
+        fit: dict[str, Any] = {}
+        points = relabelled = 0
+        if learns_reward:
+            data = infer_rewards(task, pool, weights, rng=np.random.default_rng(seed + c), density=False)
+            model_r = make_reward_model(task, seed=seed + c)
+            fit = model_r.fit(feat(data.X), data.y)
+            points = len(data.y)
+            training.set_reward_model(venv, holder, model_r, feat, settings.offset)
+            relabelled = training.relabel(agent, tape, holder, settings.shaping_gamma)
         if off_policy and lc.demo_buffer == "symmetric":
             side = training.episode_transitions(task, agent, venv, pool)
             agent.replay_buffer.set_side(side, side.rewards(holder, settings.shaping_gamma))
@@ -350,7 +362,7 @@ def _run(
             "frontier_updated": bool(upd["updated"]),
             "converged": converged,
             "reward_loss": float(fit.get("loss", float("nan"))),
-            "reward_points": int(len(data.y)),
+            "reward_points": int(points),
             "relabelled": relabelled,
             "reward_features": feat.mode,
             "reward_form": settings.form,

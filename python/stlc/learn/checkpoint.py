@@ -23,8 +23,6 @@ __all__ = ["Checkpoint", "committed_state", "load_latest"]
 
 Warn = Callable[[str], None]
 
-CYCLE_FILES = ("frontier_next.npz", "vecnormalize.pkl", "policy.zip", "reward_model.npz", "cycle.json")
-
 
 @dataclass
 class Checkpoint:
@@ -103,7 +101,9 @@ def load_cycle(
     cls = training.agent_class(task)
     device = training.device_for(task)
     agent = _read(d / "policy.zip", lambda p: cls.load(str(p), env=venv, device=device))
-    model = _read(d / "reward_model.npz", load_reward_model)
+    # The environment-reward baseline fits no reward model (alstl.py), so it saves none.
+    learned = task.reward.source.kind != "env"
+    model = _read(d / "reward_model.npz", load_reward_model) if learned else None
     tape = training.RewardTape(1, venv.num_envs)
     if off_policy:
         replay, tape_path = d / "replay.pkl", d / "tape.npz"

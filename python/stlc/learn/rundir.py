@@ -7,7 +7,8 @@
     DIR/cycles/cycle_NNN/    per finished cycle: reward_model.npz, policy.zip, vecnormalize.pkl,
                              frontier.npz/.json, candidate.npz/.json, frontier_next.npz/.json,
                              graph.json, cycle.json; off-policy runs also replay.pkl and tape.npz
-                             (the replay buffer and its reward tape, in the last cycle only)
+                             (the replay buffer and its reward tape, in the last cycle only);
+                             the environment-reward baseline fits no reward_model.npz
     DIR/state.json           the last finished cycle (written after its directory, atomically)
     DIR/metrics.csv          one row per cycle
     DIR/tb/                  TensorBoard logs
