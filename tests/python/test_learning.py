@@ -153,7 +153,10 @@ SHORT = [
 @pytest.mark.parametrize("task", ["door", "pick_place"])
 def test_one_short_cycle_end_to_end(tmp_path: Path, task: str) -> None:
     out = tmp_path / task
-    stlc_run(str(TASKS / f"{task}.task"), *SHORT, out=out)
+    # Pick-and-Place's GP takes 200 Adam steps over 2 000 points, ~6 of this test's 6.5
+    # minutes on 2 cores; 20 go through the same code (Door's MLP has 20 epochs already).
+    fast_fit = ["--set", "reward.epochs=20"] if task == "pick_place" else []
+    stlc_run(str(TASKS / f"{task}.task"), *SHORT, *fast_fit, out=out)
     assert_complete_run_dir(out, 1)
     s = summary(out)
     assert s["episodes"] == 1 and s["timesteps"] >= 300
