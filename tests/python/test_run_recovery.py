@@ -166,6 +166,21 @@ def test_off_policy_kill_between_buffer_and_state(tmp_path: Path, point: str) ->
     _assert_buffer_matches_policy(out, 2)
 
 
+def test_a_constant_reward_run_fits_no_reward_model(tmp_path: Path, capsys: Any) -> None:
+    out = tmp_path / "lake_constant"
+    args = sets([*LAKE_SETS, "reward.source=constant"])
+    rc, _, err = stlc_main(capsys, str(LAKE), *args, "--out", str(out))
+    assert rc == 0, err
+    for c in (1, 2):
+        d = out / "cycles" / f"cycle_{c:03d}"
+        assert (d / "policy.zip").is_file() and not (d / "reward_model.npz").exists()
+        assert read(d / "cycle.json")["reward_points"] == 0
+    more = sets(["learn.cycles=3", "learn.timesteps=600"])
+    rc, _, err = stlc_main(capsys, "--resume", str(out), *more)
+    assert rc == 0, err
+    assert read(out / "summary.json")["cycles"] == 3
+
+
 def test_the_environment_reward_baseline_fits_no_reward_and_resumes(tmp_path: Path) -> None:
     """The baseline trains on the env's reward: it fits no reward model (it would reach
     nothing and cost it the fit's wall time), saves none, and still resumes, off-policy

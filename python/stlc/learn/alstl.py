@@ -77,7 +77,7 @@ def _cycle_writer(
     c = int(record["cycle"])
 
     def fill(d: Path) -> None:
-        if model_r is not None:  # None: the environment-reward baseline fits none
+        if model_r is not None:  # None: a run with no learned reward fits none
             model_r.save(d / "reward_model.npz")
         agent.save(str(d / "policy.zip"))
         venv.save(str(d / "vecnormalize.pkl"))
@@ -166,11 +166,12 @@ def _run(
     say_warning = warn
     rd = RunDir(out)
     lc = task.learn
-    # The environment-reward baseline trains on the env's own reward: its envs carry no
-    # learned reward and its buffer no reward tape, so a reward model fitted for it would
-    # reach nothing and only cost it the wall time AL-STL's fit costs (minutes a cycle
-    # with Pick-and-Place's GP), which its curve against wall seconds would then show.
-    learns_reward = task.reward.source.kind != "env"
+    # The environment-reward baseline and the constant-reward ablation train on no
+    # learned reward (the env's own, or 0 from a constant holder), so a reward model
+    # fitted for them would reach nothing and only cost them the wall time AL-STL's fit
+    # costs (minutes a cycle with Pick-and-Place's GP), which their curves against wall
+    # seconds would then show.
+    learns_reward = methods.learns_reward(task)
     # One thread by default: the reward model predicts one state per env step, and BLAS
     # threads only add wake-up latency to such small products (measured 4–5× slower
     # under load); docs/algorithm.md has the numbers for the policy update.
@@ -286,7 +287,7 @@ def _run(
     # TensorBoard: each finished episode's specs, PGA, success and environment return
     # (STLCallback), and the learned reward's mean under its own name.
     logged: list[Any] = [STLCallback()]
-    if learns_reward:
+    if task.reward.source.kind != "env":  # the constant ablation's: 0 plus the bonus
         logged.append(training.learned_reward_callback())
     for c in range(first, lc.cycles + 1):
         t0 = time.time()

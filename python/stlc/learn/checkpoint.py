@@ -89,6 +89,7 @@ def load_cycle(
     from stable_baselines3.common.vec_env import VecNormalize
 
     from . import training
+    from .methods import learns_reward
     from .reward import load_reward_model
 
     d = rd.cycle(c)
@@ -101,9 +102,8 @@ def load_cycle(
     cls = training.agent_class(task)
     device = training.device_for(task)
     agent = _read(d / "policy.zip", lambda p: cls.load(str(p), env=venv, device=device))
-    # The environment-reward baseline fits no reward model (alstl.py), so it saves none.
-    learned = task.reward.source.kind != "env"
-    model = _read(d / "reward_model.npz", load_reward_model) if learned else None
+    # A run with no learned reward (environment reward, constant) fits none (alstl.py).
+    model = _read(d / "reward_model.npz", load_reward_model) if learns_reward(task) else None
     tape = training.RewardTape(1, venv.num_envs)
     if off_policy:
         replay, tape_path = d / "replay.pkl", d / "tape.npz"

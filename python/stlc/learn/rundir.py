@@ -8,7 +8,8 @@
                              frontier.npz/.json, candidate.npz/.json, frontier_next.npz/.json,
                              graph.json, cycle.json; off-policy runs also replay.pkl and tape.npz
                              (the replay buffer and its reward tape, in the last cycle only);
-                             the environment-reward baseline fits no reward_model.npz
+                             a run with no learned reward (reward.source = env_* or
+                             constant) fits no model, so it has no reward_model.npz
     DIR/state.json           the last finished cycle (written after its directory, atomically)
     DIR/metrics.csv          one row per cycle
     DIR/tb/                  TensorBoard logs
