@@ -166,15 +166,19 @@ def test_off_policy_kill_between_buffer_and_state(tmp_path: Path, point: str) ->
     _assert_buffer_matches_policy(out, 2)
 
 
+def _assert_no_reward_model(out: Path, cycles: int) -> None:
+    for c in range(1, cycles + 1):
+        d = out / "cycles" / f"cycle_{c:03d}"
+        assert (d / "policy.zip").is_file() and not (d / "reward_model.npz").exists()
+        assert read(d / "cycle.json")["reward_points"] == 0
+
+
 def test_a_constant_reward_run_fits_no_reward_model(tmp_path: Path, capsys: Any) -> None:
     out = tmp_path / "lake_constant"
     args = sets([*LAKE_SETS, "reward.source=constant"])
     rc, _, err = stlc_main(capsys, str(LAKE), *args, "--out", str(out))
     assert rc == 0, err
-    for c in (1, 2):
-        d = out / "cycles" / f"cycle_{c:03d}"
-        assert (d / "policy.zip").is_file() and not (d / "reward_model.npz").exists()
-        assert read(d / "cycle.json")["reward_points"] == 0
+    _assert_no_reward_model(out, 2)
     more = sets(["learn.cycles=3", "learn.timesteps=600"])
     rc, _, err = stlc_main(capsys, "--resume", str(out), *more)
     assert rc == 0, err
@@ -192,10 +196,7 @@ def test_the_environment_reward_baseline_fits_no_reward_and_resumes(tmp_path: Pa
     r = subprocess_run("--resume", str(out))
     assert r.returncode == 0, r.stderr
     assert read(out / "summary.json")["timesteps"] == 200
-    for c in (1, 2):
-        d = out / "cycles" / f"cycle_{c:03d}"
-        assert (d / "policy.zip").is_file() and not (d / "reward_model.npz").exists()
-        assert read(d / "cycle.json")["reward_points"] == 0
+    _assert_no_reward_model(out, 2)
     assert not (out / "final" / "reward_model.npz").exists()
     # What it was trained on: the env's sparse reward (-1 a step, 0 at the goal).
     from stable_baselines3.common.save_util import load_from_pkl
