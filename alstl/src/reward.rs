@@ -353,6 +353,11 @@ impl Gp {
                 .map(|((v, m), s)| (v - m) * s),
         );
         let qq: f64 = q.iter().map(|v| v * v).sum();
+        if !qq.is_finite() {
+            // Infinitely far from every training point (‖q‖² overflows): every kernel
+            // term is 0, which the expansion below would turn into inf − inf.
+            return (self.y_scale * self.constant).clamp(-self.range, self.range);
+        }
         // ‖q − zᵢ‖² = ‖zᵢ‖² + ‖q‖² − 2 q·zᵢ (the expansion the GP was solved with).
         let n = self.alpha.len();
         d2.clear();
@@ -405,13 +410,36 @@ impl RewardModel {
                 x.len()
             ));
         }
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            return err(format!("reward feature {i} is not finite ({})", x[i]));
-        }
-        Ok(match self {
+        self.check_features(x, None)?;
+        let y = match self {
             RewardModel::Mlp(m) => m.predict(x),
             RewardModel::Gp(g) => g.predict(x),
-        })
+        };
+        no_nan(y, None)
+    }
+
+    /// Every feature finite, and for the MLP, which computes in f32, within f32's range
+    /// (1e39 is a finite f64 but inf in f32, and inf − inf inside a layer is NaN).
+    fn check_features(&self, x: &[f64], row_len: Option<usize>) -> Result<(), ModelError> {
+        let limit = match self {
+            RewardModel::Mlp(_) => f64::from(f32::MAX),
+            RewardModel::Gp(_) => f64::MAX,
+        };
+        let Some(i) = x.iter().position(|v| v.is_nan() || v.abs() > limit) else {
+            return Ok(());
+        };
+        let at = match row_len {
+            Some(d) => format!("row {}: reward feature {}", i / d, i % d),
+            None => format!("reward feature {i}"),
+        };
+        if x[i].is_finite() {
+            err(format!(
+                "{at} ({:e}) is beyond the range of the MLP's float32 arithmetic (±3.4e38)",
+                x[i]
+            ))
+        } else {
+            err(format!("{at} is not finite ({})", x[i]))
+        }
     }
 
     /// The reward of every row of `x` (rows of `input_dim()` features, one after the
@@ -425,22 +453,31 @@ impl RewardModel {
                 x.len()
             ));
         }
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            return err(format!(
-                "row {}: reward feature {} is not finite ({})",
-                i / d,
-                i % d,
-                x[i]
-            ));
-        }
+        self.check_features(x, Some(d))?;
         let mut s = Scratch::default();
-        Ok(x.chunks_exact(d)
-            .map(|row| match self {
-                RewardModel::Mlp(m) => m.predict_with(row, &mut s),
-                RewardModel::Gp(g) => g.predict_with(row, &mut s),
+        x.chunks_exact(d)
+            .enumerate()
+            .map(|(i, row)| {
+                let y = match self {
+                    RewardModel::Mlp(m) => m.predict_with(row, &mut s),
+                    RewardModel::Gp(g) => g.predict_with(row, &mut s),
+                };
+                no_nan(y, Some(i))
             })
-            .collect())
+            .collect()
     }
+}
+
+/// A prediction that overflowed inside the model (features in range, but a layer's sum
+/// past f32's) is an error, never a NaN reward handed to the agent.
+fn no_nan(y: f64, row: Option<usize>) -> Result<f64, ModelError> {
+    if y.is_nan() {
+        let at = row.map_or(String::new(), |r| format!("row {r}: "));
+        return err(format!(
+            "{at}the reward model's arithmetic overflowed on these features (no value)"
+        ));
+    }
+    Ok(y)
 }
 
 #[cfg(test)]
@@ -660,5 +697,64 @@ mod tests {
             .unwrap_err()
             .0
             .contains("not whole rows of 2"));
+    }
+
+    #[test]
+    fn huge_finite_features_give_an_error_or_the_far_field_value_never_nan() {
+        // 1e39 is a finite f64 but inf in the MLP's f32: refused, naming the row.
+        let m = RewardModel::Mlp(
+            Mlp::new(
+                2,
+                vec![(vec![0.5, 0.3, 0.1, 0.2], vec![0.0; 2])],
+                vec![1.0, -1.0],
+                0.0,
+                1.0,
+            )
+            .unwrap(),
+        );
+        let e = m.predict(&[1e39, 0.0]).unwrap_err();
+        assert!(
+            e.0.contains("reward feature 0 (1e39) is beyond the range"),
+            "{e}"
+        );
+        let e = m.predict_rows(&[0.1, 0.2, 0.0, -1e39]).unwrap_err();
+        assert!(e.0.contains("row 1: reward feature 1"), "{e}");
+        // In range, but the hidden sums overflow f32 and meet inf − inf: an error.
+        let ones = RewardModel::Mlp(
+            Mlp::new(
+                2,
+                vec![(vec![1.0; 4], vec![0.0; 2])],
+                vec![1.0, -1.0],
+                0.0,
+                1.0,
+            )
+            .unwrap(),
+        );
+        let e = ones.predict(&[3e38, 3e38]).unwrap_err();
+        assert!(e.0.contains("overflowed"), "{e}");
+        // The GP is in f64: a point infinitely far from every training point gets the
+        // prior mean (constant 0.25 here), not NaN and not the value at a training point.
+        let s = GpScalars {
+            outputscale: 1.0,
+            y_scale: 1.0,
+            constant: 0.25,
+            range: 1.0,
+        };
+        let g = Gp::new(
+            vec![0.0; 2],
+            vec![1.0],
+            vec![0.0; 2],
+            &[1.0; 2],
+            &[1.0; 2],
+            s,
+        )
+        .unwrap();
+        let g = RewardModel::Gp(g);
+        assert_eq!(g.predict(&[1e200, 1e200]).unwrap(), 0.25);
+        assert_eq!(g.predict(&[0.0, 0.0]).unwrap(), 1.0);
+        assert_eq!(
+            g.predict_rows(&[1e300, 0.0, 0.0, 0.0]).unwrap(),
+            vec![0.25, 1.0]
+        );
     }
 }

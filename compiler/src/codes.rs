@@ -72,6 +72,8 @@ codes! {
         "Two declarations share a name (or a task has two `env` lines or two blocks of the same kind). Rename or remove one.";
     DuplicateKey = "E0014", Error, "duplicate key",
         "A key appears twice in the same block or option list; the second would silently win, so it is an error.";
+    SpecTooLarge = "E0015", Error, "spec too large once the specs it names are copied in",
+        "A spec's name stands for its whole formula: naming spec `a` inside spec `b` copies `a` into `b`, so chains of references can grow exponentially (`s2 = s1 && eventually s1`, `s3 = s2 && eventually s2`, ...). A task's specs may copy in at most 200 000 operators in all, and a spec may nest at most 1 024 levels deep with its references copied in. Name the large spec fewer times, or write the shared part over signals instead.";
     // ---- names
     UnknownEnvKind = "E0020", Error, "unknown environment kind",
         "The environment kind names the simulator family: `robosuite`, `panda_gym` or `gymnasium`.";

@@ -111,7 +111,7 @@ static FAMILIES: [EnvFamily; 3] = [
             KeySpec::new("robots", ValueKind::Str(&["Panda"]), "The robot; the built-in schema covers the Panda arm.", "\"Panda\""),
             KeySpec::new("controller", ValueKind::Str(&["OSC_POSE", "OSC_POSITION"]), "Arm controller: OSC_POSE (6-D delta pose) or OSC_POSITION (3-D delta position); the gripper adds one action.", "\"OSC_POSE\""),
             KeySpec::new("horizon", ValueKind::Int { min: 1, max: 1_000_000 }, "Episode length in steps.", "1000"),
-            KeySpec::new("control_freq", ValueKind::Float { min: 0.0, min_incl: false, max: 500.0, max_incl: true }, "Control frequency in Hz; the sample period is 1/control_freq.", "20"),
+            KeySpec::new("control_freq", ValueKind::Float { min: 1.0, min_incl: true, max: 500.0, max_incl: true }, "Control frequency in Hz (1 to 500); the sample period is 1/control_freq.", "20"),
             KeySpec::new("use_latch", ValueKind::Bool, "Door only: the handle must be turned before the door opens; adds `handle_qpos`.", "true"),
             KeySpec::new("reward_shaping", ValueKind::Bool, "Use robosuite's dense shaped reward (for RL experts) instead of the sparse one.", "false"),
         ],

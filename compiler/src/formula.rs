@@ -47,16 +47,16 @@ pub fn compile_formula(
         .enumerate()
         .map(|(i, e)| (e.name.clone(), i))
         .collect();
-    let spec_ids = std::collections::HashMap::new();
+    let mut specs = crate::check::expr::SpecTable::default();
     let formula = match &parsed.tree {
         Some(tree) if parsed.errors.is_empty() => {
             let mut scope = Scope {
                 env: None,
                 signals: &entries,
                 signal_ids: &signal_ids,
-                spec_ids: &spec_ids,
-                specs: &[],
+                specs: &mut specs,
                 later_specs: &[],
+                too_large: false,
                 mode: Mode::Spec,
                 sample_period,
                 used: &mut used,

@@ -73,6 +73,57 @@ pub enum Formula {
     TemporalBinary(TemporalBinOp, Window, Box<Formula>, Box<Formula>),
 }
 
+/// The size of a checked formula: its formula and term nodes, and how deeply they nest
+/// (a lone predicate over two signals is 3 nodes, 2 deep). Walked with a stack of its
+/// own, because a formula with other specs copied in may nest deeper than the parser
+/// lets one expression go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Size {
+    pub nodes: usize,
+    pub depth: usize,
+}
+
+impl Formula {
+    pub fn size(&self) -> Size {
+        enum Node<'a> {
+            F(&'a Formula),
+            T(&'a Term),
+        }
+        let mut size = Size::default();
+        let mut stack = vec![(Node::F(self), 1usize)];
+        while let Some((node, d)) = stack.pop() {
+            size.nodes += 1;
+            size.depth = size.depth.max(d);
+            let d = d + 1;
+            match node {
+                Node::F(f) => match f {
+                    Formula::Const(_) | Formula::BoolSignal(_) | Formula::BoolObs(_) => {}
+                    Formula::Pred(_, a, b) => stack.extend([(Node::T(a), d), (Node::T(b), d)]),
+                    Formula::Not(a) | Formula::Temporal(_, _, a) => stack.push((Node::F(a), d)),
+                    Formula::And(v) | Formula::Or(v) => {
+                        stack.extend(v.iter().map(|f| (Node::F(f), d)))
+                    }
+                    Formula::Implies(a, b) | Formula::TemporalBinary(_, _, a, b) => {
+                        stack.extend([(Node::F(a), d), (Node::F(b), d)])
+                    }
+                },
+                Node::T(t) => match t {
+                    Term::Const(_) | Term::Signal(_) | Term::Obs(_) => {}
+                    Term::Index(a, _) | Term::Neg(a) | Term::Abs(a) | Term::Norm(a) => {
+                        stack.push((Node::T(a), d))
+                    }
+                    Term::Arith(_, a, b) | Term::Dot(a, b) => {
+                        stack.extend([(Node::T(a), d), (Node::T(b), d)])
+                    }
+                    Term::Min(v) | Term::Max(v) => stack.extend(v.iter().map(|t| (Node::T(t), d))),
+                    Term::FirstTime(f) => stack.push((Node::F(f), d)),
+                },
+            }
+        }
+        size
+    }
+}
+
 /// What a signal is bound to.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Binding {

@@ -50,6 +50,9 @@ pub fn num(x: f64) -> String {
         } else {
             "-inf".into()
         }
+    } else if x != 0.0 && !(1e-5..1e16).contains(&x.abs()) {
+        // `{x}` writes 1e308 as 309 digits; the exponent form is as exact and readable.
+        format!("{x:e}")
     } else {
         format!("{x}")
     }

@@ -2,6 +2,7 @@
 //! The pure-Python package `stlc` wraps it (argument normalisation, docstrings).
 
 use std::borrow::Cow;
+use std::sync::{Mutex, MutexGuard, TryLockError};
 
 mod guard;
 mod reward_kernel;
@@ -10,7 +11,7 @@ mod shapes;
 use guard::{guard, guard_state, InternalError};
 
 use numpy::{PyArray1, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyList, PyTuple};
 
@@ -706,12 +707,7 @@ impl PyTask {
 
     /// A fresh online monitor over the task's specs.
     fn monitor(&self) -> PyResult<PyMonitor> {
-        guard(|| {
-            Ok(PyMonitor {
-                inner: Monitor::new(self.program.clone()),
-                broken: false,
-            })
-        })
+        guard(|| Ok(PyMonitor::new(Monitor::new(self.program.clone()))))
     }
 }
 
@@ -914,21 +910,50 @@ impl PyFormula {
 
     /// A fresh online monitor of the formula.
     fn monitor(&self) -> PyResult<PyMonitor> {
-        guard(|| {
-            Ok(PyMonitor {
-                inner: Monitor::new(self.programs.samples.clone()),
-                broken: false,
-            })
-        })
+        guard(|| Ok(PyMonitor::new(Monitor::new(self.programs.samples.clone()))))
     }
 }
 
 /// The online monitor (see `stlc_runtime::Monitor`); inputs in `Task.input_names()` order.
-#[pyclass(module = "stlc", name = "_Monitor")]
+#[pyclass(module = "stlc", frozen, name = "_Monitor")]
 struct PyMonitor {
+    state: Mutex<MonitorState>,
+}
+
+struct MonitorState {
     inner: Monitor,
     /// A panic interrupted a call: the state is unknown (see [`guard_state`]).
     broken: bool,
+}
+
+impl PyMonitor {
+    fn new(inner: Monitor) -> Self {
+        PyMonitor {
+            state: Mutex::new(MonitorState {
+                inner,
+                broken: false,
+            }),
+        }
+    }
+
+    /// The state, for one call. `push_many` runs without the GIL, so another thread can
+    /// call in meanwhile: it gets an error that says so rather than waiting, because a
+    /// wait with the GIL held would deadlock against the call that needs the GIL back.
+    fn state(&self) -> PyResult<MutexGuard<'_, MonitorState>> {
+        match self.state.try_lock() {
+            Ok(g) => Ok(g),
+            // Only a panic outside `guard_state` poisons the lock: the state is unknown.
+            Err(TryLockError::Poisoned(p)) => {
+                let mut g = p.into_inner();
+                g.broken = true;
+                Ok(g)
+            }
+            Err(TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(
+                "this Monitor is busy with a call from another thread: a monitor reads one \
+                 trace in order, so give each thread its own (or hold a lock around it)",
+            )),
+        }
+    }
 }
 
 fn monitor_err(e: MonitorError) -> PyErr {
@@ -949,9 +974,10 @@ fn check_sample_len(inner: &Monitor, got: usize) -> PyResult<()> {
 #[pymethods]
 impl PyMonitor {
     /// One sample: one value per input column.
-    fn push(&mut self, values: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
-        let inner = &mut self.inner;
-        guard_state(&mut self.broken, || {
+    fn push(&self, values: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let mut s = self.state()?;
+        let MonitorState { inner, broken } = &mut *s;
+        guard_state(broken, || {
             let v = values.as_array();
             check_sample_len(inner, v.len())?;
             let v: Cow<'_, [f64]> = match v.as_slice() {
@@ -966,9 +992,10 @@ impl PyMonitor {
     /// Python bools are ints, so `f64` extraction would take `True` as 1.0: a bool is
     /// accepted only for a bool input.
     #[pyo3(signature = (*values))]
-    fn push_floats(&mut self, values: &Bound<'_, PyTuple>) -> PyResult<()> {
-        let inner = &mut self.inner;
-        guard_state(&mut self.broken, || {
+    fn push_floats(&self, values: &Bound<'_, PyTuple>) -> PyResult<()> {
+        let mut s = self.state()?;
+        let MonitorState { inner, broken } = &mut *s;
+        guard_state(broken, || {
             check_sample_len(inner, values.len())?;
             let inputs = &inner.program().inputs;
             let mut sample = Vec::with_capacity(inputs.len());
@@ -993,9 +1020,10 @@ impl PyMonitor {
     }
 
     /// A chunk: shape (inputs, k), one row per input column.
-    fn push_many(&mut self, py: Python<'_>, chunk: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
-        let inner = &mut self.inner;
-        guard_state(&mut self.broken, || {
+    fn push_many(&self, py: Python<'_>, chunk: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        let mut s = self.state()?;
+        let MonitorState { inner, broken } = &mut *s;
+        guard_state(broken, || {
             let shape = chunk.shape().to_vec();
             let need = inner.program().inputs.len();
             if shape[0] != need {
@@ -1016,9 +1044,10 @@ impl PyMonitor {
     }
 
     /// Newly final values of every spec.
-    fn verdicts<'py>(&mut self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
-        let inner = &mut self.inner;
-        guard_state(&mut self.broken, || {
+    fn verdicts<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+        let mut s = self.state()?;
+        let MonitorState { inner, broken } = &mut *s;
+        guard_state(broken, || {
             Ok((0..inner.program().roots.len())
                 .map(|r| PyArray1::from_vec(py, inner.verdicts(r)))
                 .collect())
@@ -1026,9 +1055,10 @@ impl PyMonitor {
     }
 
     /// Current values of every spec for the trace so far.
-    fn current<'py>(&mut self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
-        let inner = &mut self.inner;
-        guard_state(&mut self.broken, || {
+    fn current<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+        let mut s = self.state()?;
+        let MonitorState { inner, broken } = &mut *s;
+        guard_state(broken, || {
             Ok((0..inner.program().roots.len())
                 .map(|r| PyArray1::from_slice(py, inner.current(r)))
                 .collect())
@@ -1036,42 +1066,48 @@ impl PyMonitor {
     }
 
     /// Closes the trace: every value is final, and later pushes are a `ValueError`.
-    fn finish(&mut self) -> PyResult<()> {
-        let inner = &mut self.inner;
-        guard_state(&mut self.broken, || {
+    fn finish(&self) -> PyResult<()> {
+        let mut s = self.state()?;
+        let MonitorState { inner, broken } = &mut *s;
+        guard_state(broken, || {
             inner.finish();
             Ok(())
         })
     }
 
     /// Whether `finish()` closed the trace.
-    fn is_finished(&mut self) -> PyResult<bool> {
-        let inner = &self.inner;
-        guard_state(&mut self.broken, || Ok(inner.is_finished()))
+    fn is_finished(&self) -> PyResult<bool> {
+        let mut s = self.state()?;
+        let MonitorState { inner, broken } = &mut *s;
+        guard_state(broken, || Ok(inner.is_finished()))
     }
 
     /// Each spec's delay in samples (`None`: unbounded future).
-    fn delays(&mut self) -> PyResult<Vec<Option<u64>>> {
-        let inner = &self.inner;
-        guard_state(&mut self.broken, || Ok(inner.delays().to_vec()))
+    fn delays(&self) -> PyResult<Vec<Option<u64>>> {
+        let mut s = self.state()?;
+        let MonitorState { inner, broken } = &mut *s;
+        guard_state(broken, || Ok(inner.delays().to_vec()))
     }
 
-    fn __len__(&mut self) -> PyResult<usize> {
-        let inner = &self.inner;
-        guard_state(&mut self.broken, || Ok(inner.len()))
+    fn __len__(&self) -> PyResult<usize> {
+        let mut s = self.state()?;
+        let MonitorState { inner, broken } = &mut *s;
+        guard_state(broken, || Ok(inner.len()))
     }
 
     /// How many leading samples the monitor has forgotten (`current()` starts there).
-    fn offset(&mut self) -> PyResult<usize> {
-        let inner = &self.inner;
-        guard_state(&mut self.broken, || Ok(inner.offset()))
+    fn offset(&self) -> PyResult<usize> {
+        let mut s = self.state()?;
+        let MonitorState { inner, broken } = &mut *s;
+        guard_state(broken, || Ok(inner.offset()))
     }
 
     /// Panics on purpose in the middle of a call: the test that the monitor is then
     /// marked broken and refuses further use. Not part of the API.
-    fn _panic_for_tests(&mut self) -> PyResult<()> {
-        let inner = &mut self.inner;
-        guard_state(&mut self.broken, || {
+    fn _panic_for_tests(&self) -> PyResult<()> {
+        let mut s = self.state()?;
+        let MonitorState { inner, broken } = &mut *s;
+        guard_state(broken, || {
             inner.finish();
             panic!("a panic on purpose, half-way through a monitor call")
         })

@@ -36,7 +36,12 @@ pub(crate) struct PyRewardKernel {
 }
 
 fn features(task: Option<&PyTask>, inputs: Vec<(String, usize)>) -> PyResult<(usize, Features)> {
-    let input_dim: usize = inputs.iter().map(|(_, w)| *w).sum();
+    let input_dim = inputs
+        .iter()
+        .try_fold(0usize, |n, (_, w)| n.checked_add(*w))
+        .ok_or_else(|| {
+            PyValueError::new_err("the reward inputs' widths add up past any array size")
+        })?;
     let Some(t) = task else {
         return Ok((input_dim, Features::Inputs));
     };

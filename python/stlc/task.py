@@ -253,7 +253,6 @@ class Monitor:
         self._m = task._t.monitor()
         self._inputs = task._t.input_names()
         self._specs = task._t.spec_names()
-        self._buf = np.zeros(len(self._inputs))
         # Declared types of the signals the specs read: a sample's width comes from the
         # declaration, not from the components the specs happen to use.
         declared = {s.name: s.type for s in task.signals}
@@ -310,10 +309,12 @@ class Monitor:
             if base not in sample:
                 raise ValueError(f"signal `{base}` is missing from the sample")
             values[base] = self._value(base, sample[base], width, chunk=False).reshape(-1)
+        # A buffer per call: a shared one would mix two threads' samples.
+        buf = np.empty(len(self._inputs))
         for i, name in enumerate(self._inputs):
             base, _, comp = name.partition("[")
-            self._buf[i] = values[base][int(comp[:-1]) if comp else 0]
-        self._m.push(self._buf)
+            buf[i] = values[base][int(comp[:-1]) if comp else 0]
+        self._m.push(buf)
 
     def push_values(self, values: ArrayLike) -> None:
         """One sample as numbers in `inputs` order."""

@@ -502,3 +502,56 @@ def test_norms_of_extreme_vectors_are_exact() -> None:
     assert tiny[0] == 1e-200
     huge = stlc.robustness_signal("norm(v) > 0", {"v": np.array([[1e200, 0.0]])})
     assert huge[0] == 1e200
+
+
+def test_a_bound_shorter_than_one_sample_is_an_error_not_zero() -> None:
+    x = np.linspace(0, 1, 5)
+    # One second at a period of 1e308 s is 1e-308 samples: not the interval [0, 0].
+    with pytest.raises(ValueError, match=r"1s is shorter than one sample"):
+        stlc.robustness("eventually[0s, 1s] (x > 0.5)", {"x": x}, dt=1e308)
+    # float32's 0.1 is 0.10000000149…: the suggested bounds are ones that fit it.
+    with pytest.raises(ValueError, match=r"use 0\.9000000\d*s or 1\.000000\d*s"):
+        stlc.robustness("eventually[0s, 1s] (x > 0.5)", {"x": x}, dt=float(np.float32(0.1)))
+
+
+def test_specs_that_name_specs_cannot_exhaust_memory() -> None:
+    # Each spec names the one above twice: 2^40 nodes by the last line if copied.
+    lines = ["spec s0 = hinge > 0.3"] + [f"spec s{i} = s{i - 1} && eventually s{i - 1}" for i in range(1, 40)]
+    src = (
+        'task t {\n  env robosuite "Door"\n  signal hinge: scalar = obs.hinge_qpos\n  '
+        + "\n  ".join(lines)
+        + "\n  demos { source = scripted, count = 5 }\n  reward { model = mlp[16] }\n"
+        "  learn { algo = tqc, timesteps = 1000 }\n}\n"
+    )
+    with pytest.raises(stlc.CompileError, match=r"E0015.*naming `s14` here makes the specs too large"):
+        stlc.compile(src)
+
+
+def test_a_monitor_shared_between_threads_says_so() -> None:
+    # `push_many` runs without the GIL; a call from another thread meanwhile is refused
+    # with a message that says why, and what it refused is not applied.
+    import threading
+
+    m = DOOR.monitor()
+    n = 200_000
+    chunk = {"hinge": np.linspace(0, 0.5, n), "to_handle": np.full((n, 3), 0.1)}
+    errors: list[BaseException] = []
+    pushed = 0
+    done = threading.Event()
+
+    def bulk() -> None:
+        for _ in range(3):
+            m.push_many(chunk)
+        done.set()
+
+    t = threading.Thread(target=bulk)
+    t.start()
+    while not done.is_set():
+        try:
+            m.push_floats(0.1, 0.1, 0.1, 0.1)
+            pushed += 1
+        except RuntimeError as e:
+            errors.append(e)
+    t.join()
+    assert all("busy with a call from another thread" in str(e) for e in errors), errors[:1]
+    assert len(m) == 3 * n + pushed

@@ -94,3 +94,22 @@ def test_kernel_bad_input() -> None:
         _RewardKernel.mlp(None, [("a", 6)], bad, last_w, 0.0, 1.0)
     with pytest.raises(ValueError, match="read `achieved_goal`, which is not among the reward inputs"):
         _RewardKernel.mlp(task._t, [("desired_goal", 3)], list(m._fast[:-1]), last_w, 0.0, 1.0)
+
+
+def test_kernel_never_returns_nan_for_finite_features() -> None:
+    # 1e39 is finite in float64 and inf in the MLP's float32: a ValueError naming the
+    # feature, not a NaN reward.
+    w = np.array([[0.5, 0.3], [0.1, 0.2]], np.float32)
+    k = _RewardKernel.mlp(
+        None, [("a", 2)], [(w, np.zeros(2, np.float32))], np.array([1.0, -1.0], np.float32), 0.0, 1.0
+    )
+    assert np.isfinite(k(np.array([0.1, 0.2])))
+    with pytest.raises(
+        ValueError, match=r"reward feature 0 \(1e39\) is beyond the range of the MLP's float32"
+    ):
+        k(np.array([1e39, 0.0]))
+    with pytest.raises(ValueError, match=r"row 0: reward feature 0 \(1e39\)"):
+        k.predict(np.array([[1e39, 0.0]]))
+    # Widths that add up past any array size are refused when the kernel is built.
+    with pytest.raises(ValueError, match="widths add up past any array size"):
+        _RewardKernel.mlp(None, [("a", 2**64 - 1), ("b", 2)], [], np.ones(1, np.float32), 0.0, 1.0)

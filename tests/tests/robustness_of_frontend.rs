@@ -206,3 +206,85 @@ fn ad_hoc_formulas() {
     let e = compile_formula("", &[sig("x")], None).unwrap_err();
     assert!(!e.is_empty());
 }
+
+/// Specs built from specs: `n1 = next … next n0` and so on, 250 `next`s a line.
+fn chained_specs(lines: usize) -> String {
+    let mut src = String::from(
+        "task t { env robosuite \"Door\" signal hinge: scalar = obs.hinge_qpos\n spec n0 = hinge > 0.3\n",
+    );
+    for i in 1..=lines {
+        src += &format!(" spec n{i} = {}n{}\n", "next ".repeat(250), i - 1);
+    }
+    src + TASK_TAIL
+}
+
+const TASK_TAIL: &str = " demos { source = scripted, count = 5 } reward { model = mlp[16] } \
+                         learn { algo = tqc, timesteps = 1000 } }";
+
+#[test]
+fn specs_named_in_specs_stay_within_what_every_later_pass_can_walk() {
+    // The deepest spec the checker accepts, 1 002 levels once its references are copied
+    // in, is checked, lowered and shown on a thread's default stack.
+    in_default_stack(|| {
+        let out = check_source(&chained_specs(4), None);
+        let task = out.task.unwrap_or_else(|| panic!("{:?}", out.diagnostics));
+        let depth = task.specs[4].formula.size().depth;
+        assert_eq!(depth, 1002, "n4: 1 000 `next`s over `hinge > 0.3`");
+        for optimize in [true, false] {
+            let p = stlc_compiler::ir::lower_task(&task, optimize);
+            assert_eq!(p.roots.len(), 5);
+        }
+        stlc_compiler::ir::lower_task_for_timestamps(&task);
+        assert!(stlc_compiler::show::text(&task).contains("n4"));
+        stlc_compiler::show::json(&task);
+        // One more line passes the limit: an error at that spec, nothing after it.
+        let out = check_source(&chained_specs(5), None);
+        let codes: Vec<Code> = out.diagnostics.iter().map(|d| d.code).collect();
+        assert_eq!(codes, [Code::SpecTooLarge], "{:?}", out.diagnostics);
+    });
+}
+
+/// 2 MiB, what a spawned thread gets unless told otherwise (a language server's worker,
+/// a Python thread on some platforms), in an unoptimised build.
+fn in_default_stack(f: impl FnOnce() + Send + 'static) {
+    std::thread::Builder::new()
+        .stack_size(2 * 1024 * 1024)
+        .spawn(f)
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
+#[test]
+fn references_that_double_every_line_are_refused_before_they_are_built() {
+    in_default_stack(|| {
+        // 40 lines of `sᵢ = sᵢ₋₁ && eventually sᵢ₋₁` would be 2⁴¹ nodes: one error, at the
+        // reference that passes the limit, and the lines after it stay quiet.
+        let mut src = String::from(
+            "task t { env robosuite \"Door\" signal hinge: scalar = obs.hinge_qpos\n spec s0 = hinge > 0.3\n",
+        );
+        for i in 1..40 {
+            src += &format!(" spec s{i} = s{} && eventually s{}\n", i - 1, i - 1);
+        }
+        src += TASK_TAIL;
+        let out = check_source(&src, None);
+        let e: Vec<_> = out.diagnostics.iter().filter(|d| d.is_error()).collect();
+        assert_eq!(e.len(), 1, "{e:?}");
+        assert_eq!(e[0].code, Code::SpecTooLarge);
+        // Quadratic growth too: 10 000 specs, each `next` of the one before.
+        let mut src = String::from(
+            "task t { env robosuite \"Door\" signal hinge: scalar = obs.hinge_qpos\n spec c0 = hinge > 0.3\n",
+        );
+        for i in 1..10_000 {
+            src += &format!(" spec c{i} = next c{}\n", i - 1);
+        }
+        src += TASK_TAIL;
+        let out = check_source(&src, None);
+        assert!(
+            out.diagnostics.iter().any(|d| d.code == Code::SpecTooLarge),
+            "{:?}",
+            &out.diagnostics[..out.diagnostics.len().min(3)]
+        );
+        assert!(out.diagnostics.len() < 5, "{}", out.diagnostics.len());
+    });
+}

@@ -346,6 +346,7 @@ fn parse_npy(b: &[u8]) -> Result<Npy, String> {
     use ndarray_npy::npy::header::Header;
     use py_literal::Value;
 
+    check_header_length(b)?;
     let mut rest = b;
     let header = Header::from_reader(&mut rest).map_err(|e| format!("not a .npy array: {e}"))?;
     let descr = match &header.type_descriptor {
@@ -389,6 +390,31 @@ fn parse_npy(b: &[u8]) -> Result<Npy, String> {
         data,
         is_bool: elem == Elem::Bool,
     })
+}
+
+/// The header's declared length against the bytes there are: the reader allocates what
+/// the preamble says (up to 4 GiB in format 2 and 3) before it reads a byte of it.
+fn check_header_length(b: &[u8]) -> Result<(), String> {
+    const MAGIC: &[u8] = b"\x93NUMPY";
+    if b.len() < MAGIC.len() + 2 || &b[..MAGIC.len()] != MAGIC {
+        return Err("not a .npy array: no NumPy magic string".into());
+    }
+    let (len, start) = match b[MAGIC.len()] {
+        1 if b.len() >= 10 => (u64::from(u16::from_le_bytes([b[8], b[9]])), 10),
+        2 | 3 if b.len() >= 12 => (
+            u64::from(u32::from_le_bytes([b[8], b[9], b[10], b[11]])),
+            12,
+        ),
+        1..=3 => return Err("not a .npy array: the file ends inside its preamble".into()),
+        v => return Err(format!("not a .npy array: unknown format version {v}")),
+    };
+    let have = (b.len() - start) as u64;
+    if len > have {
+        return Err(format!(
+            "not a .npy array: the header says it is {len} bytes long, but only {have} follow"
+        ));
+    }
+    Ok(())
 }
 
 /// The element types a trace array may have, by NumPy's type code (`descr` without the
@@ -498,6 +524,28 @@ mod tests {
         assert_eq!(a.shape, vec![2, 2]);
         assert_eq!(a.data, vec![1.0, 2.0, 3.0, 4.0]);
         assert!(parse_npy(b"garbage").is_err());
+    }
+
+    #[test]
+    fn a_header_longer_than_the_file_is_refused_before_it_is_read() {
+        // Format 2 declares a 4 GiB header over a few bytes: the reader would allocate it.
+        let mut b = b"\x93NUMPY\x02\x00".to_vec();
+        b.extend_from_slice(&u32::MAX.to_le_bytes());
+        b.extend_from_slice(b"{'descr': '<f8'");
+        let e = parse_npy(&b).unwrap_err();
+        assert!(
+            e.contains("4294967295 bytes long, but only 15 follow"),
+            "{e}"
+        );
+        let mut v1 = b"\x93NUMPY\x01\x00".to_vec();
+        v1.extend_from_slice(&u16::MAX.to_le_bytes());
+        assert!(parse_npy(&v1).unwrap_err().contains("65535 bytes long"));
+        assert!(parse_npy(b"\x93NUMPY\x02\x00\x01")
+            .unwrap_err()
+            .contains("preamble"));
+        assert!(parse_npy(b"\x93NUMPY\x09\x00\x01\x00")
+            .unwrap_err()
+            .contains("version 9"));
     }
 
     fn npy(descr: &str, shape: &str, body: &[u8]) -> Vec<u8> {

@@ -27,6 +27,48 @@ pub enum Checked {
     Error,
 }
 
+/// Most operators the specs of one task may copy in by naming other specs, all specs
+/// together: ample for anything written by hand (the task files here copy in none), far
+/// below what exhausts memory (the 24th spec of `sᵢ = sᵢ₋₁ && eventually sᵢ₋₁` alone
+/// would be 2²⁵ nodes, gigabytes).
+pub const MAX_COPIED_NODES: usize = 200_000;
+
+/// Deepest a spec may nest once the specs it names are copied in: four times what one
+/// expression may nest, and shallow enough for every recursive pass after checking
+/// (lowering, showing, explaining) on a thread's default 2 MiB stack.
+pub const MAX_SPEC_DEPTH: usize = 4 * stlc_grammar::MAX_NESTING as usize;
+
+/// The specs checked so far, as later specs may name them. Naming a spec copies its
+/// formula (lowering shares the copies again, hash-consed), so the table counts what
+/// the copies cost.
+#[derive(Debug, Default)]
+pub struct SpecTable {
+    /// Name → index into `specs`; `None` for a spec that did not check.
+    ids: HashMap<String, Option<usize>>,
+    specs: Vec<crate::hir::Spec>,
+    sizes: Vec<usize>,
+    /// Nodes copied in by references so far, all specs together.
+    copied: usize,
+}
+
+impl SpecTable {
+    /// A spec that checked; its formula must be no deeper than [`MAX_SPEC_DEPTH`].
+    pub fn add(&mut self, spec: crate::hir::Spec, nodes: usize) {
+        self.ids.insert(spec.name.clone(), Some(self.specs.len()));
+        self.specs.push(spec);
+        self.sizes.push(nodes);
+    }
+
+    /// A spec that did not check: naming it later is an error already reported.
+    pub fn add_failed(&mut self, name: &str) {
+        self.ids.entry(name.to_string()).or_insert(None);
+    }
+
+    pub fn into_specs(self) -> Vec<crate::hir::Spec> {
+        self.specs
+    }
+}
+
 /// A name a formula can refer to.
 #[derive(Debug, Clone)]
 pub struct SignalEntry {
@@ -49,12 +91,12 @@ pub struct Scope<'a> {
     pub signals: &'a [SignalEntry],
     /// Signal name → index into `signals` (names are looked up for every use).
     pub signal_ids: &'a HashMap<String, usize>,
-    /// Spec name → index into `specs`.
-    pub spec_ids: &'a HashMap<String, usize>,
+    /// Earlier specs, usable by name inside later ones.
+    pub specs: &'a mut SpecTable,
     /// The spec being checked and those after it (not yet usable by name).
     pub later_specs: &'a [String],
-    /// Earlier specs, usable by name inside later ones.
-    pub specs: &'a [crate::hir::Spec],
+    /// This spec has been refused for its size (E0015): its other references stay quiet.
+    pub too_large: bool,
     pub mode: Mode,
     /// Seconds per sample, for durations.
     pub sample_period: Option<f64>,
@@ -243,6 +285,34 @@ impl Scope<'_> {
         )
     }
 
+    /// The formula of spec `i`, copied in where its name stands, unless the copies
+    /// would outgrow [`MAX_COPIED_NODES`].
+    fn copy_spec(&mut self, i: usize, span: Span) -> Checked {
+        if self.too_large {
+            return Checked::Error;
+        }
+        let size = self.specs.sizes[i];
+        let total = self.specs.copied.saturating_add(size);
+        if total > MAX_COPIED_NODES {
+            self.too_large = true;
+            let name = &self.specs.specs[i].name;
+            return self.err(
+                Diagnostic::error(
+                    Code::SpecTooLarge,
+                    span,
+                    format!("naming `{name}` here makes the specs too large"),
+                )
+                .with_label(format!("copies the {size} operators of `{name}` in"))
+                .with_note(format!(
+                    "a spec's name stands for its whole formula; the copies would pass {MAX_COPIED_NODES} operators"
+                ))
+                .with_hint(format!("name `{name}` fewer times, or write what it shares over signals")),
+            );
+        }
+        self.specs.copied = total;
+        Checked::Formula(self.specs.specs[i].formula.clone())
+    }
+
     fn name(&mut self, name: &str, span: Span) -> Checked {
         if let Some(&i) = self.signal_ids.get(name) {
             if let Mode::Binding { index } = self.mode {
@@ -274,8 +344,9 @@ impl Scope<'_> {
             };
         }
         if self.mode == Mode::Spec {
-            if let Some(&i) = self.spec_ids.get(name) {
-                return Checked::Formula(self.specs[i].formula.clone());
+            if let Some(&entry) = self.specs.ids.get(name) {
+                // A spec that did not check has had its error already.
+                return entry.map_or(Checked::Error, |i| self.copy_spec(i, span));
             }
         }
         if let Some(pos) = self.later_specs.iter().position(|n| n == name) {
@@ -300,7 +371,7 @@ impl Scope<'_> {
             .with_label("not declared");
         let mut candidates: Vec<&str> = self.signals.iter().map(|s| s.name.as_str()).collect();
         if self.mode == Mode::Spec {
-            candidates.extend(self.specs.iter().map(|s| s.name.as_str()));
+            candidates.extend(self.specs.specs.iter().map(|s| s.name.as_str()));
         }
         if let Some(best) = suggest::closest(name, candidates) {
             d = d.with_suggestion(span, name, Some(best));
@@ -401,7 +472,15 @@ impl Scope<'_> {
                 .with_label(format!("{} indices given", idx.len())),
             );
         };
-        let ExprKind::Number(n) = i.kind else {
+        let number = match &i.kind {
+            ExprKind::Number(n) => Some(*n),
+            ExprKind::Unary(UnaryOp::Neg, inner) => match inner.kind {
+                ExprKind::Number(n) => Some(-n),
+                _ => None,
+            },
+            _ => None,
+        };
+        let Some(n) = number else {
             return self.err(
                 Diagnostic::error(
                     Code::BadIndex,
@@ -411,14 +490,28 @@ impl Scope<'_> {
                 .with_label("not a constant"),
             );
         };
-        if n.fract() != 0.0 || n < 0.0 || n >= width as f64 {
+        let valid = format!("valid indices are 0 to {}", width - 1);
+        if n.fract() != 0.0 {
+            return self.err(
+                Diagnostic::error(Code::BadIndex, i.span, "an index must be a whole number")
+                    .with_label(valid),
+            );
+        }
+        if n < 0.0 || n >= width as f64 {
+            // A whole number in full (`{n}` would print 2⁶⁴ as 18446744073709552000).
+            let shown = format!("{n:.0}");
             return self.err(
                 Diagnostic::error(
                     Code::BadIndex,
                     i.span,
-                    format!("index {n} is out of range for a vec{width}"),
+                    format!("index {shown} is out of range for a vec{width}"),
                 )
-                .with_label(format!("valid indices are 0 to {}", width - 1)),
+                .with_label(valid)
+                .with_hint_opt(
+                    (n < 0.0).then(|| {
+                        format!("components count from 0: the last one is `[{}]`", width - 1)
+                    }),
+                ),
             );
         }
         let t = Term::Index(Box::new(t), n as usize);
@@ -725,6 +818,30 @@ impl Scope<'_> {
                         );
                         return Checked::Error;
                     }
+                    // Finite numbers that overflow (`1e308 * 10`, `1 / 0`) would become
+                    // a threshold of ±inf: a robustness of ∓inf everywhere, not the
+                    // number that was written.
+                    if raw.is_infinite() && x.is_finite() && y.is_finite() {
+                        self.sink.push(
+                            Diagnostic::error(
+                                Code::UndefinedConstant,
+                                span,
+                                format!(
+                                    "`{} {} {}` has no finite value",
+                                    crate::show::num(x),
+                                    op.symbol(),
+                                    crate::show::num(y)
+                                ),
+                            )
+                            .with_label(if arith == ArithOp::Div && y == 0.0 {
+                                "division by zero"
+                            } else {
+                                "overflows a 64-bit float"
+                            })
+                            .with_note("write `inf` or `-inf` if an infinite bound is meant"),
+                        );
+                        return Checked::Error;
+                    }
                 }
                 Checked::Term(Term::Arith(arith, Box::new(ta), Box::new(tb)), ty)
             }
@@ -968,22 +1085,40 @@ impl Scope<'_> {
                 };
                 let samples = v * unit.seconds() / dt;
                 let rounded = samples.round();
-                if (samples - rounded).abs() > 1e-9 * rounded.abs().max(1.0) {
-                    let below = samples.floor() * dt;
-                    let above = samples.ceil() * dt;
+                // A positive time that rounds to no samples at all is not "0 up to
+                // rounding": it is shorter than one sample (or the period is huge).
+                let below_one = rounded == 0.0 && v != 0.0;
+                if below_one || (samples - rounded).abs() > 1e-9 * rounded.abs().max(1.0) {
+                    // Below one sample, 0 would make the operator look at one instant.
+                    let whole = if below_one {
+                        vec![1.0]
+                    } else {
+                        vec![samples.floor(), samples.ceil()]
+                    };
+                    let hint = whole
+                        .iter()
+                        .filter(|&&n| n * dt <= 1e15)
+                        .map(|&n| format!("{}s", secs_for(n, dt)))
+                        .collect::<Vec<_>>()
+                        .join(" or ");
+                    let label = if samples < 1e-4 {
+                        format!("{samples:.3e} samples")
+                    } else {
+                        format!("{samples:.4} samples")
+                    };
                     self.sink.push(
                         Diagnostic::error(
                             Code::FractionalBound,
                             b.span,
-                            format!("{v}{} is not a whole number of samples", unit.suffix()),
+                            if below_one {
+                                format!("{v}{} is shorter than one sample", unit.suffix())
+                            } else {
+                                format!("{v}{} is not a whole number of samples", unit.suffix())
+                            },
                         )
-                        .with_label(format!("{samples:.4} samples"))
-                        .with_note(format!("one sample is {} s", fmt_secs(dt)))
-                        .with_hint(format!(
-                            "use {}s or {}s",
-                            fmt_secs(below),
-                            fmt_secs(above)
-                        )),
+                        .with_label(label)
+                        .with_note(format!("one sample is {} s", fmt_period(dt)))
+                        .with_hint_opt((!hint.is_empty()).then(|| format!("use {hint}"))),
                     );
                     return None;
                 }
@@ -999,6 +1134,45 @@ impl Scope<'_> {
             return None;
         }
         Some(Some(samples as u64))
+    }
+}
+
+/// `n` samples in seconds, written as briefly as reads back as exactly `n` samples: a
+/// period such as float32's 0.1 (0.100000001490116…) needs more digits than `0.9`.
+fn secs_for(n: f64, dt: f64) -> String {
+    let exact = n * dt;
+    for digits in 1..=17 {
+        let text = trim_decimals(&format!("{exact:.digits$}"));
+        let back: f64 = text.parse().unwrap_or(f64::NAN);
+        let samples = back / dt;
+        if (samples - n).abs() <= 1e-9 * n.max(1.0) {
+            return text;
+        }
+    }
+    format!("{exact}")
+}
+
+/// The sample period as a person reads it; full precision when six decimals would show
+/// 0 or hide digits.
+fn fmt_period(dt: f64) -> String {
+    let short = fmt_secs(dt);
+    if short.parse::<f64>().ok() == Some(dt) {
+        short
+    } else {
+        format!("{dt}")
+    }
+}
+
+fn trim_decimals(s: &str) -> String {
+    if s.contains('.') {
+        let t = s.trim_end_matches('0').trim_end_matches('.');
+        if t.is_empty() || t == "-" {
+            "0".into()
+        } else {
+            t.to_string()
+        }
+    } else {
+        s.to_string()
     }
 }
 

@@ -17,7 +17,7 @@ use crate::overrides::{self, OverrideSource, Overrides};
 use crate::suggest;
 use crate::syntax_errors::syntax_diagnostics;
 use crate::types::Ty;
-use expr::{Checked, Mode, Scope, SignalEntry};
+use expr::{Checked, Mode, Scope, SignalEntry, SpecTable, MAX_SPEC_DEPTH};
 
 /// What checking a file produced.
 #[derive(Debug, Clone)]
@@ -164,6 +164,8 @@ struct Decls<'t> {
     signals: Vec<&'t g::SignalDecl>,
     specs: Vec<&'t g::SpecDecl>,
     blocks: BTreeMap<&'static str, &'t g::Block>,
+    /// A signal or spec was dropped as a duplicate: it may have used signals.
+    dropped: bool,
 }
 
 impl<'a> TaskChecker<'a> {
@@ -212,16 +214,16 @@ impl<'a> TaskChecker<'a> {
             .enumerate()
             .map(|(i, e)| (e.name.clone(), i))
             .collect();
-        let mut spec_ids: HashMap<String, usize> = HashMap::new();
+        let mut specs = SpecTable::default();
         let mut signals = Vec::new();
         for (i, s) in decls.signals.iter().enumerate() {
             let mut scope = Scope {
                 env: env.as_ref().map(|e| &e.schema),
                 signals: &entries,
                 signal_ids: &signal_ids,
-                spec_ids: &spec_ids,
-                specs: &[],
+                specs: &mut specs,
                 later_specs: &[],
+                too_large: false,
                 mode: Mode::Binding { index: i },
                 sample_period: env.as_ref().and_then(|e| e.schema.sample_period),
                 used: &mut used,
@@ -244,10 +246,10 @@ impl<'a> TaskChecker<'a> {
 
         // A declaration that did not parse or check may be the one that uses a signal or
         // fills a section: then "unused" and "missing" would be false alarms.
-        let mut incomplete = self.cut_off || t.items.iter().any(|i| matches!(i, Item::Error(_)));
+        let mut incomplete =
+            self.cut_off || decls.dropped || t.items.iter().any(|i| matches!(i, Item::Error(_)));
 
         // Specs.
-        let mut specs: Vec<hir::Spec> = Vec::new();
         let spec_names: Vec<String> = decls.specs.iter().map(|s| s.name.name.clone()).collect();
         for (k, s) in decls.specs.iter().enumerate() {
             let attrs =
@@ -256,9 +258,9 @@ impl<'a> TaskChecker<'a> {
                 env: env.as_ref().map(|e| &e.schema),
                 signals: &entries,
                 signal_ids: &signal_ids,
-                spec_ids: &spec_ids,
-                specs: &specs,
+                specs: &mut specs,
                 later_specs: &spec_names[k..],
+                too_large: false,
                 mode: Mode::Spec,
                 sample_period: env.as_ref().and_then(|e| e.schema.sample_period),
                 used: &mut used,
@@ -267,8 +269,25 @@ impl<'a> TaskChecker<'a> {
             let errors_before = scope.sink.error_count();
             let formula = scope.formula(&s.body);
             let clean = self.sink.error_count() == errors_before;
-            let Some(formula) = formula else {
+            let size = formula.as_ref().map(hir::Formula::size);
+            let too_deep = size.filter(|z| z.depth > MAX_SPEC_DEPTH);
+            if let Some(z) = too_deep {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::SpecTooLarge,
+                        s.body.span,
+                        format!(
+                            "spec `{}` nests {} levels deep once the specs it names are copied in",
+                            s.name.name, z.depth
+                        ),
+                    )
+                    .with_label(format!("more than {MAX_SPEC_DEPTH} levels"))
+                    .with_hint("name specs inside fewer layers of operators"),
+                );
+            }
+            let (Some(formula), Some(size), None) = (formula, size, too_deep) else {
                 incomplete = true;
+                specs.add_failed(&s.name.name);
                 self.partial.specs.push((s.name.name.clone(), None));
                 continue;
             };
@@ -284,16 +303,17 @@ impl<'a> TaskChecker<'a> {
                 );
             }
             let (scale, inferred) = spec_scale(&attrs, &formula);
-            spec_ids.insert(s.name.name.clone(), specs.len());
-            specs.push(hir::Spec {
+            let spec = hir::Spec {
                 name: s.name.name.clone(),
                 formula,
                 scale,
                 scale_inferred: inferred,
                 source: self.src[s.body.span.range()].to_string(),
-            });
-            let checked = specs.last().filter(|_| clean).cloned();
-            self.partial.specs.push((s.name.name.clone(), checked));
+            };
+            self.partial
+                .specs
+                .push((s.name.name.clone(), clean.then(|| spec.clone())));
+            specs.add(spec, size.nodes);
         }
         self.partial.signals = signals.clone();
 
@@ -323,7 +343,7 @@ impl<'a> TaskChecker<'a> {
         if decls.env.is_none() {
             missing.push(("env", "env panda_gym \"PandaReach-v3\""));
         }
-        if decls.specs.is_empty() {
+        if !t.items.iter().any(|i| matches!(i, Item::Spec(_))) {
             missing.push(("spec", "spec reach = eventually (d < 0.05)"));
         }
         for (kind, example) in [
@@ -388,7 +408,7 @@ impl<'a> TaskChecker<'a> {
             name: t.name.name.clone(),
             env: env?,
             signals,
-            specs,
+            specs: specs.into_specs(),
             demos: demos??,
             reward: reward??,
             learn: learn??,
@@ -433,11 +453,15 @@ impl<'a> TaskChecker<'a> {
                 Item::Signal(s) => {
                     if dup(self.sink, &s.name, "signal") {
                         d.signals.push(s);
+                    } else {
+                        d.dropped = true;
                     }
                 }
                 Item::Spec(s) => {
                     if dup(self.sink, &s.name, "spec") {
                         d.specs.push(s);
+                    } else {
+                        d.dropped = true;
                     }
                 }
                 Item::Block(b) => {
