@@ -21,6 +21,14 @@ pub struct AdHocFormula {
     pub warnings: Vec<Diagnostic>,
 }
 
+/// Whether `name` can stand for a signal in a formula: one identifier token, not a
+/// keyword (`a b`, `1x`, `é`, `""` and `and` would never be read as that signal).
+pub fn is_signal_name(name: &str) -> bool {
+    let (tokens, errors) = stlc_grammar::lexer::lex(name);
+    errors.is_empty()
+        && matches!(tokens.as_slice(), [(0, stlc_grammar::Tok::Ident(n), end)] if *n == name && *end == name.len())
+}
+
 /// Checks `src` as a formula over `signals` (name, type). `sample_period` converts
 /// durations; `None` rejects them.
 pub fn compile_formula(

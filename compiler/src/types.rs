@@ -33,7 +33,12 @@ impl Ty {
             "bool" => Some(Ty::Bool),
             "time" => Some(Ty::Time),
             _ => {
-                let n: usize = name.strip_prefix("vec")?.parse().ok()?;
+                // As the lexer reads a width: digits, no sign, no leading zero (`vec03`).
+                let digits = name.strip_prefix("vec")?;
+                if digits.starts_with('0') || !digits.bytes().all(|b| b.is_ascii_digit()) {
+                    return None;
+                }
+                let n: usize = digits.parse().ok()?;
                 (1..=MAX_VECTOR_WIDTH).contains(&n).then_some(Ty::Vec(n))
             }
         }

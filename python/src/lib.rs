@@ -787,6 +787,11 @@ impl PyFormula {
                         "signals: `{n}` is the operator `{op}`, so it cannot name a signal; rename the signal"
                     )));
                 }
+                if !stlc_compiler::formula::is_signal_name(n) {
+                    return Err(PyValueError::new_err(format!(
+                        "signals: {n:?} cannot name a signal: a name is a letter or `_`, then letters, digits or `_`, and not a keyword"
+                    )));
+                }
                 let ty = Ty::parse(t).filter(|t| matches!(t, Ty::Scalar | Ty::Bool | Ty::Vec(_)));
                 let Some(ty) = ty else {
                     return Err(PyValueError::new_err(format!(

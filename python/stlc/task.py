@@ -580,7 +580,7 @@ def _override_list(overrides: Overrides | None) -> tuple[str, ...]:
         for k, v in overrides.items():
             if not isinstance(k, str):
                 raise TypeError(f"override keys must be strings such as 'learn.timesteps', got {k!r}")
-            out.append(f"{k}={_value_text(k, v)}")
+            out.append(_checks.string("overrides", f"{k}={_value_text(k, v)}"))
         return tuple(out)
     if isinstance(overrides, (str, bytes)):
         raise TypeError("overrides must be a mapping or a sequence of 'block.key=value' strings, not a str")
@@ -590,6 +590,7 @@ def _override_list(overrides: Overrides | None) -> tuple[str, ...]:
     for o in overrides:
         if not isinstance(o, str):
             raise TypeError(f"each override must be a 'block.key=value' string, got {o!r}")
+        _checks.string("overrides", o)
     return tuple(overrides)
 
 
@@ -604,6 +605,12 @@ def load(path: str | Path, overrides: Overrides | None = None) -> Task:
     setting keeps its quotes: `{"env.reward_type": '"dense"'}`."""
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a str or a Path, got {type(path).__name__}")
+    try:
+        os.fsencode(path)
+    except UnicodeEncodeError as e:
+        # Undecodable bytes of a real file name arrive as surrogate escapes and encode
+        # back; a lone surrogate such as "\ud800" names no file.
+        raise ValueError(f"path is not a valid file name: {e.reason} at index {e.start}") from None
     items = _override_list(overrides)
     inner = _stlc._load(Path(path), list(items) if items else None)
     return Task(inner, ("load", str(path), items))

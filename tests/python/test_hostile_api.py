@@ -555,3 +555,17 @@ def test_a_monitor_shared_between_threads_says_so() -> None:
     t.join()
     assert all("busy with a call from another thread" in str(e) for e in errors), errors[:1]
     assert len(m) == 3 * n + pushed
+
+
+def test_names_the_language_cannot_read_are_refused() -> None:
+    for bad in ["", "a b", "x\0", "é", "1x", "and", "not"]:
+        with pytest.raises(ValueError, match="cannot name a signal"):
+            stlc.Formula("x > 0", {bad: "scalar", "x": "scalar"})
+    with pytest.raises(ValueError, match="has type `vec03`"):
+        stlc.Formula("norm(v) > 0", {"v": "vec03"})
+    with pytest.raises(ValueError, match="path is not a valid file name"):
+        stlc.load("\ud800.task")
+    with pytest.raises(ValueError, match="overrides is not valid text"):
+        stlc.load(ROOT / "tasks" / "door_paper.task", overrides=["learn.timesteps=\ud800"])
+    with pytest.raises(ValueError, match="overrides is not valid text"):
+        stlc.load(ROOT / "tasks" / "door_paper.task", overrides={"learn.timesteps": "\ud800"})
