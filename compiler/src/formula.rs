@@ -63,7 +63,7 @@ pub fn compile_formula(
                 signals: &entries,
                 signal_ids: &signal_ids,
                 specs: &mut specs,
-                later_specs: &[],
+                later_specs: Default::default(),
                 too_large: false,
                 mode: Mode::Spec,
                 sample_period,

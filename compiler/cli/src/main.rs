@@ -1,11 +1,11 @@
 //! The `stlc` command line.
 
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
-use codespan_reporting::term::termcolor::{ColorChoice, StandardStream};
+use codespan_reporting::term::termcolor::{BufferedStandardStream, ColorChoice};
 use serde_json::json;
 
 use stlc_compiler::{
@@ -310,7 +310,10 @@ fn check(
     emit: Option<Emit>,
     overrides: &Overrides,
 ) -> u8 {
-    let mut stderr = StandardStream::stderr(color_choice(color));
+    // Buffered: a diagnostic is a dozen small writes, and 80 000 of them unbuffered
+    // spent more time in the kernel than in checking. Flushed after each file, so that
+    // the one-line errors written straight to stderr keep their place.
+    let mut stderr = BufferedStandardStream::stderr(color_choice(color));
     let (mut errors, mut warnings) = (0usize, 0usize);
     let mut io_errors = Vec::new();
     // JSON is streamed one diagnostic at a time: a file with 100 000 warnings must not
@@ -335,6 +338,7 @@ fn check(
         match format {
             Format::Human => {
                 render::render_to(&mut stderr, sources, &out.diagnostics);
+                let _ = stderr.flush();
                 if e == 0 {
                     let extra = if w > 0 {
                         format!(" ({w} warning{})", plural(w))
@@ -389,9 +393,10 @@ fn check_and_report(path: &Path, overrides: &Overrides) -> Result<(SourceFile, C
         errln!("error: {e}");
         EXIT_USAGE
     })?;
-    let mut stderr = StandardStream::stderr(color_choice(Color::Auto));
+    let mut stderr = BufferedStandardStream::stderr(color_choice(Color::Auto));
     let sources = render::Sources::new(&file, out.overrides.as_ref());
     render::render_to(&mut stderr, sources, &out.diagnostics);
+    let _ = stderr.flush();
     Ok((file, out))
 }
 

@@ -69,6 +69,25 @@ impl SpecTable {
     }
 }
 
+/// The spec being checked and those declared after it, which it may not name yet.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LaterSpecs<'a> {
+    /// Every spec's name → its place in the file (a map: 80 000 specs are 80 000 lookups,
+    /// not 80 000 scans).
+    pub order: Option<&'a HashMap<String, usize>>,
+    /// The place of the spec being checked.
+    pub current: usize,
+}
+
+impl LaterSpecs<'_> {
+    /// 0 for the spec being checked, k for the k-th after it; `None` for earlier ones and
+    /// names that are no spec.
+    fn position(&self, name: &str) -> Option<usize> {
+        let &j = self.order?.get(name)?;
+        j.checked_sub(self.current)
+    }
+}
+
 /// A name a formula can refer to.
 #[derive(Debug, Clone)]
 pub struct SignalEntry {
@@ -94,7 +113,7 @@ pub struct Scope<'a> {
     /// Earlier specs, usable by name inside later ones.
     pub specs: &'a mut SpecTable,
     /// The spec being checked and those after it (not yet usable by name).
-    pub later_specs: &'a [String],
+    pub later_specs: LaterSpecs<'a>,
     /// This spec has been refused for its size (E0015): its other references stay quiet.
     pub too_large: bool,
     pub mode: Mode,
@@ -349,7 +368,7 @@ impl Scope<'_> {
                 return entry.map_or(Checked::Error, |i| self.copy_spec(i, span));
             }
         }
-        if let Some(pos) = self.later_specs.iter().position(|n| n == name) {
+        if let Some(pos) = self.later_specs.position(name) {
             let msg = if pos == 0 {
                 format!("spec `{name}` refers to itself")
             } else {

@@ -17,7 +17,7 @@ use crate::overrides::{self, OverrideSource, Overrides};
 use crate::suggest;
 use crate::syntax_errors::syntax_diagnostics;
 use crate::types::Ty;
-use expr::{Checked, Mode, Scope, SignalEntry, SpecTable, MAX_SPEC_DEPTH};
+use expr::{Checked, LaterSpecs, Mode, Scope, SignalEntry, SpecTable, MAX_SPEC_DEPTH};
 
 /// What checking a file produced.
 #[derive(Debug, Clone)]
@@ -222,7 +222,7 @@ impl<'a> TaskChecker<'a> {
                 signals: &entries,
                 signal_ids: &signal_ids,
                 specs: &mut specs,
-                later_specs: &[],
+                later_specs: Default::default(),
                 too_large: false,
                 mode: Mode::Binding { index: i },
                 sample_period: env.as_ref().and_then(|e| e.schema.sample_period),
@@ -250,7 +250,12 @@ impl<'a> TaskChecker<'a> {
             self.cut_off || decls.dropped || t.items.iter().any(|i| matches!(i, Item::Error(_)));
 
         // Specs.
-        let spec_names: Vec<String> = decls.specs.iter().map(|s| s.name.name.clone()).collect();
+        let spec_order: HashMap<String, usize> = decls
+            .specs
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (s.name.name.clone(), k))
+            .collect();
         for (k, s) in decls.specs.iter().enumerate() {
             let attrs =
                 config::check_entries(&s.attrs, config::SPEC_ATTRS, "spec attributes", self.sink);
@@ -259,7 +264,10 @@ impl<'a> TaskChecker<'a> {
                 signals: &entries,
                 signal_ids: &signal_ids,
                 specs: &mut specs,
-                later_specs: &spec_names[k..],
+                later_specs: LaterSpecs {
+                    order: Some(&spec_order),
+                    current: k,
+                },
                 too_large: false,
                 mode: Mode::Spec,
                 sample_period: env.as_ref().and_then(|e| e.schema.sample_period),
