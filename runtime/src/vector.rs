@@ -50,6 +50,23 @@ fn checked_norm<I: Iterator<Item = f64>>(squares: f64, components: impl Fn() -> 
     m * components().map(|x| (x / m) * (x / m)).sum::<f64>().sqrt()
 }
 
+/// The dot product of row `i` as the language defines it, given the vectorised `fast`
+/// one: a product 0·∞ is 0 before it is summed (§7), so ⟨(0, 1), (∞, ∞)⟩ is +∞ where
+/// the plain sum is NaN. Only a NaN sends it down the slow path; then a sum that still
+/// meets ∞ − ∞ is 0, as any other.
+#[inline]
+fn defined_dot(fast: f64, a: &[&[f64]], b: &[&[f64]], i: usize) -> f64 {
+    if !fast.is_nan() {
+        return fast;
+    }
+    let sum: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| crate::arith::mul(x[i], y[i]))
+        .sum();
+    crate::arith::defined(sum)
+}
+
 /// `out[i] = ⟨a_i, b_i⟩` for i in `range`, `a` and `b` of equal width.
 pub fn dot_rows(a: &[&[f64]], b: &[&[f64]], range: std::ops::Range<usize>, out: &mut [f64]) {
     macro_rules! fixed {
@@ -57,7 +74,7 @@ pub fn dot_rows(a: &[&[f64]], b: &[&[f64]], range: std::ops::Range<usize>, out: 
             for i in range {
                 let u = SVector::<f64, $k>::from_fn(|j, _| a[j][i]);
                 let v = SVector::<f64, $k>::from_fn(|j, _| b[j][i]);
-                out[i] = crate::arith::defined(u.dot(&v));
+                out[i] = defined_dot(u.dot(&v), a, b, i);
             }
         };
     }
@@ -76,7 +93,7 @@ pub fn dot_rows(a: &[&[f64]], b: &[&[f64]], range: std::ops::Range<usize>, out: 
                     u[j] = a[j][i];
                     v[j] = b[j][i];
                 }
-                out[i] = crate::arith::defined(u.dot(&v));
+                out[i] = defined_dot(u.dot(&v), a, b, i);
             }
         }
     }
@@ -98,6 +115,34 @@ mod tests {
             dot_rows(&refs, &refs, 0..2, &mut out);
             assert!((out[0] - expect0 * expect0).abs() < 1e-9);
             assert!((out[1] - (0..k).map(|j| (j * j) as f64).sum::<f64>()).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn a_product_zero_times_infinity_is_zero_before_the_sum() {
+        let inf = f64::INFINITY;
+        for k in 2..=9usize {
+            // u = (0, 1, 0, …), v = (∞, ∞, 1, …): 0·∞ = 0, then + ∞ = +∞ (not NaN → 0).
+            let u: Vec<Vec<f64>> = (0..k)
+                .map(|j| vec![if j == 1 { 1.0 } else { 0.0 }])
+                .collect();
+            let v: Vec<Vec<f64>> = (0..k)
+                .map(|j| vec![if j < 2 { inf } else { 1.0 }])
+                .collect();
+            let (ur, vr): (Vec<&[f64]>, Vec<&[f64]>) = (
+                u.iter().map(Vec::as_slice).collect(),
+                v.iter().map(Vec::as_slice).collect(),
+            );
+            let mut out = [0.0];
+            dot_rows(&ur, &vr, 0..1, &mut out);
+            assert_eq!(out[0], inf, "k = {k}");
+            // +∞ and −∞ products still meet as ∞ − ∞ = 0.
+            let w: Vec<Vec<f64>> = (0..k)
+                .map(|j| vec![if j == 0 { -1.0 } else { 1.0 }])
+                .collect();
+            let wr: Vec<&[f64]> = w.iter().map(Vec::as_slice).collect();
+            dot_rows(&wr, &vr, 0..1, &mut out);
+            assert_eq!(out[0], 0.0, "k = {k}");
         }
     }
 }

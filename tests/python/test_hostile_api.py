@@ -569,3 +569,16 @@ def test_names_the_language_cannot_read_are_refused() -> None:
         stlc.load(ROOT / "tasks" / "door_paper.task", overrides=["learn.timesteps=\ud800"])
     with pytest.raises(ValueError, match="overrides is not valid text"):
         stlc.load(ROOT / "tasks" / "door_paper.task", overrides={"learn.timesteps": "\ud800"})
+
+
+def test_a_dot_product_with_an_undefined_term_and_a_duration_on_a_sample_boundary() -> None:
+    # §7: 0·∞ is 0 per product, so ⟨(0, 1), (∞, ∞)⟩ = +∞ (a NaN sum mapped to 0 was 0).
+    a, c, x = np.array([[0.0, 1.0]]), np.array([[-1.0, -1.0]]), np.array([1.0])
+    r = stlc.robustness("dot(a, c * (x - inf)) > 0", {"a": a, "c": c, "x": x})
+    assert r == np.inf
+    v, w, z = np.array([[1.0, -1.0, 0.0]]), np.array([[0.0, -0.5, -1.0]]), np.array([0.0])
+    assert stlc.robustness("dot(w, v / x) > 0", {"v": v, "w": w, "x": z}) == np.inf
+    # 0.3 s at 0.1 s a sample is sample 3, as in an interval bound (not 2.9999999999999996).
+    first_at_3 = {"x": np.array([-1.0, -1.0, -1.0, 1.0])}
+    assert stlc.robustness("first_time(x >= 0) <= 0.3s", first_at_3, dt=0.1) == 0.0
+    assert stlc.robustness("first_time(x >= 0) <= 300ms", first_at_3, dt=0.1) == 0.0

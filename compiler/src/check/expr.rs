@@ -192,7 +192,10 @@ impl Scope<'_> {
             }
             ExprKind::Inf => Checked::Term(Term::Const(f64::INFINITY), Ty::Scalar),
             ExprKind::Duration(v, unit) => match self.sample_period {
-                Some(dt) => Checked::Term(Term::Const(v * unit.seconds() / dt), Ty::Time),
+                Some(dt) => Checked::Term(
+                    Term::Const(duration_samples(v * unit.seconds(), dt)),
+                    Ty::Time,
+                ),
                 None => self.no_sample_period(e.span),
             },
             ExprKind::Bool(b) => Checked::Formula(Formula::Const(*b)),
@@ -1153,6 +1156,19 @@ impl Scope<'_> {
             return None;
         }
         Some(Some(samples as u64))
+    }
+}
+
+/// A duration in samples. Within rounding of a whole number it is that number, as an
+/// interval bound is: 0.3 s at 0.1 s a sample is sample 3, not 2.9999999999999996, so
+/// `first_time(φ) <= 0.3s` holds when φ first holds at sample 3.
+fn duration_samples(seconds: f64, dt: f64) -> f64 {
+    let samples = seconds / dt;
+    let rounded = samples.round();
+    if (samples - rounded).abs() <= 1e-9 * rounded.abs().max(1.0) {
+        rounded
+    } else {
+        samples
     }
 }
 
