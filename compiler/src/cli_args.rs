@@ -21,7 +21,7 @@ pub enum ArgValue {
     /// A file or directory.
     Path,
     /// A whole number `>= min`.
-    Int { min: i64 },
+    Int { min: i64, max: i64 },
     /// One of the words.
     Choice(&'static [&'static str]),
 }
@@ -115,7 +115,7 @@ pub const RUN: CommandSpec = CommandSpec {
         SET,
         opt(
             "seed",
-            ArgValue::Int { min: 0 },
+            ArgValue::Int { min: 0, max: SEED_MAX },
             "N",
             "Training seed (default: `learn.seed`).",
         ),
@@ -142,13 +142,13 @@ pub const DEMOS: CommandSpec = CommandSpec {
         task_arg("The task file.", None),
         opt(
             "count",
-            ArgValue::Int { min: 1 },
+            ArgValue::Int { min: 1, max: i64::MAX },
             "N",
             "Number of demonstrations (default: `demos.count`).",
         ),
         opt(
             "successful",
-            ArgValue::Int { min: 0 },
+            ArgValue::Int { min: 0, max: i64::MAX },
             "N",
             "How many of them succeed (default: `demos.successful`).",
         ),
@@ -166,19 +166,19 @@ pub const DEMOS: CommandSpec = CommandSpec {
         ),
         opt(
             "seed",
-            ArgValue::Int { min: 0 },
+            ArgValue::Int { min: 0, max: SEED_MAX },
             "N",
             "First seed for generating (default: `demos.seed`).",
         ),
         opt(
             "expert-steps",
-            ArgValue::Int { min: 1 },
+            ArgValue::Int { min: 1, max: i64::MAX },
             "N",
             "Training steps of the RL expert (default: `demos.expert_steps`).",
         ),
         opt(
             "max-tries",
-            ArgValue::Int { min: 1 },
+            ArgValue::Int { min: 1, max: i64::MAX },
             "N",
             "Give up after this many rollouts (default: 10 · count + 10).",
         ),
@@ -231,13 +231,13 @@ pub const SWEEP: CommandSpec = CommandSpec {
         ),
         opt(
             "cpus-per-trial",
-            ArgValue::Int { min: 1 },
+            ArgValue::Int { min: 1, max: i64::MAX },
             "N",
             "CPUs each trial declares to Ray (default 1).",
         ),
         opt(
             "max-cpus",
-            ArgValue::Int { min: 1 },
+            ArgValue::Int { min: 1, max: i64::MAX },
             "N",
             "CPUs of the local Ray (default: all of this machine's); ignored with --address.",
         ),
@@ -259,7 +259,7 @@ pub const ENJOY: CommandSpec = CommandSpec {
         },
         opt(
             "episodes",
-            ArgValue::Int { min: 1 },
+            ArgValue::Int { min: 1, max: i64::MAX },
             "N",
             "Episodes to replay (default 5).",
         ),
@@ -271,13 +271,13 @@ pub const ENJOY: CommandSpec = CommandSpec {
         ),
         opt(
             "cycle",
-            ArgValue::Int { min: 1 },
+            ArgValue::Int { min: 1, max: i64::MAX },
             "K",
             "Replay the policy of cycle K (cycles/cycle_K) instead of the final one.",
         ),
         opt(
             "seed",
-            ArgValue::Int { min: 0 },
+            ArgValue::Int { min: 0, max: SEED_MAX },
             "S",
             "Evaluation seed: the episodes are the evaluation's `seed S, episode 1..N` (default: the first of `learn.eval_seeds`).",
         ),
@@ -297,6 +297,10 @@ pub const DEFAULT_SEEDS: &str = "0-4";
 /// Most trials one sweep may have: far beyond any sensible sweep, and a typo such as
 /// `--seeds 0-100000000` is an error, not a list of a hundred million directories.
 pub const MAX_SEEDS: u64 = 10_000;
+
+/// A seed, as `learn.seed` and `demos.seed` take it: what NumPy's and SB3's seeding
+/// accept (a larger `--seed` passed the parser and failed after the run was set up).
+pub const SEED_MAX: i64 = u32::MAX as i64;
 
 /// One `--variant NAME:key=value,...`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -412,7 +416,7 @@ pub fn json() -> Value {
             ArgValue::Flag => ("flag", json!({})),
             ArgValue::Text { repeat } => ("text", json!({ "repeat": repeat })),
             ArgValue::Path => ("path", json!({})),
-            ArgValue::Int { min } => ("int", json!({ "min": min })),
+            ArgValue::Int { min, max } => ("int", json!({ "min": min, "max": max })),
             ArgValue::Choice(c) => ("choice", json!({ "choices": c })),
         };
         let mut o = json!({

@@ -25,6 +25,18 @@ def number(name: str, value: Any) -> float:
         raise ValueError(f"{name} is too large for a 64-bit float") from None
 
 
+def finite(name: str, value: Any, low: float | None = None, high: float | None = None) -> float:
+    """A finite real number, within [low, high] where given (NaN and ±inf are refused)."""
+    x = number(name, value)
+    if not np.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x}")
+    if (low is not None and x < low) or (high is not None and x > high):
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        raise ValueError(f"{name} must be in [{lo}, {hi}], got {x}")
+    return x
+
+
 def integer(name: str, value: Any, minimum: int | None = None) -> int:
     """An int (Python or numpy), at least `minimum`."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):

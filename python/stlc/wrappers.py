@@ -303,9 +303,12 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
         gym.Wrapper.__init__(self, env)
         self.reward_fn = unshare(reward_fn)
         self.bonus_fn = unshare(bonus_fn)
-        self.beta = _checks.number("beta", beta)
+        self.beta = _checks.finite("beta", beta)
         self.goal_reward_fn = unshare(goal_reward_fn)
-        self.shaping_gamma = None if shaping_gamma is None else _checks.number("shaping_gamma", shaping_gamma)
+        # γ of potential-based shaping is a discount: in [0, 1], or the shaped reward diverges.
+        self.shaping_gamma = (
+            None if shaping_gamma is None else _checks.finite("shaping_gamma", shaping_gamma, 0.0, 1.0)
+        )
         self._prev: Any = None
         self._prev_r = 0.0
         self._getters: list[tuple[slice, Callable[[], Any]]] = []
@@ -340,7 +343,7 @@ class LearnedReward(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructor
         if bonus_fn is not None:
             self.bonus_fn = bonus_fn
         if beta is not None:
-            self.beta = _checks.number("beta", beta)
+            self.beta = _checks.finite("beta", beta)
         if goal_reward_fn is not None:
             self.goal_reward_fn = goal_reward_fn
 

@@ -329,6 +329,80 @@ def test_a_damaged_state_is_rebuilt_from_the_cycles(lake_run: Path, tmp_path: Pa
 
 
 @pytest.mark.parametrize(
+    "state",
+    [None, '{"cycle": 2}', '{"cycle": -1, "metrics": []}', '{"cycle": 2, "metrics": [{"cycle": 1}]}'],
+    ids=["missing", "no-metrics", "negative", "short-metrics"],
+)
+def test_a_missing_or_inconsistent_state_is_rebuilt_never_a_fresh_start(
+    lake_run: Path, tmp_path: Path, capsys: Any, state: str | None
+) -> None:
+    # Finished cycles are never trained again because state.json is gone or says too little.
+    out = copy_of(lake_run, tmp_path)
+    before = (out / "cycles" / "cycle_002" / "policy.zip").read_bytes()
+    if state is None:
+        (out / "state.json").unlink()
+    else:
+        (out / "state.json").write_text(state)
+    (out / "summary.json").unlink()
+    rc, log, err = stlc_main(capsys, "--resume", str(out))
+    assert rc == 0, err
+    assert "rebuilt it from cycles/ (last finished cycle 2)" in err, err
+    assert "starting over" not in log + err
+    assert (out / "cycles" / "cycle_002" / "policy.zip").read_bytes() == before
+    assert read(out / "summary.json")["cycles"] == 2
+
+
+def test_resume_refuses_a_task_file_that_is_not_the_runs(lake_run: Path, tmp_path: Path) -> None:
+    out = copy_of(lake_run, tmp_path)
+    (out / "summary.json").unlink()
+    (out / "task.task").write_text((TASKS / "frozenlake8x8.task").read_text())
+    r = subprocess_run("--resume", str(out))
+    assert r.returncode == 2, r.stderr
+    assert "is not the task this run was started with" in r.stderr and "`env`" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert (out / "cycles" / "cycle_002").is_dir() and not (out / "damaged").exists()
+
+
+def test_two_processes_cannot_work_on_one_run(lake_run: Path, tmp_path: Path) -> None:
+    from stlc.learn.rundir import RunDir, RunDirError
+
+    out = copy_of(lake_run, tmp_path)
+    (out / "summary.json").unlink()
+    held = RunDir(out)
+    held.lock()  # as a running `stlc run` holds it
+    try:
+        r = subprocess_run("--resume", str(out), "--set", "learn.cycles=3", "--set", "learn.timesteps=600")
+        assert r.returncode == 2, r.stderr
+        assert f"{out} is in use by another stlc run (pid {os.getpid()})" in r.stderr, r.stderr
+        assert read(out / "state.json")["cycle"] == 2
+    finally:
+        held.unlock()
+    with pytest.raises(RunDirError):
+        # Another open of the same lock, as a second process would make, while it is held.
+        import fcntl
+
+        f = open(out / ".lock", "a+")  # noqa: SIM115
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        try:
+            RunDir(out).lock()
+        finally:
+            f.close()
+
+
+def test_seeds_beyond_what_numpy_takes_are_refused_before_anything_is_written(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    r = subprocess_run(str(LAKE), "--out", str(out), "--seed", str(2**32))
+    assert r.returncode == 2 and "above the maximum 4294967295" in r.stderr, r.stderr
+    assert not out.exists()
+    from stlc.learn.alstl import run
+
+    with pytest.raises(ValueError, match="seed must be at most 4294967295"):
+        run(_lake(), out, [], seed=2**40)
+    with pytest.raises(TypeError, match="seed must be an int"):
+        run(_lake(), out, [], seed=1.5)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
     ("name", "says"),
     [("config.json", "cannot be rebuilt; start a new run"), ("demos.npz", "start a new run")],
 )

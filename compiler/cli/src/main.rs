@@ -207,7 +207,9 @@ fn handover_command(spec: &'static cli_args::CommandSpec) -> clap::Command {
             ArgValue::Text { repeat: true } => arg.action(ArgAction::Append),
             ArgValue::Text { repeat: false } => arg,
             ArgValue::Path => arg.value_parser(clap::value_parser!(PathBuf)),
-            ArgValue::Int { min } => arg.value_parser(clap::value_parser!(i64).range(min..)),
+            ArgValue::Int { min, max } => {
+                arg.value_parser(clap::value_parser!(i64).range(min..=max))
+            }
             ArgValue::Choice(words) => arg.value_parser(clap::builder::PossibleValuesParser::new(
                 words.iter().copied(),
             )),

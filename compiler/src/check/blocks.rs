@@ -564,6 +564,20 @@ impl BlockChecker<'_> {
                 }
             }
         }
+        // A seed given twice is the same episodes counted twice in every rate.
+        if let (Some(set), Some(seeds)) = (s.get("eval_seeds"), get.ints("eval_seeds")) {
+            if let Some(k) = (1..seeds.len()).find(|&k| seeds[..k].contains(&seeds[k])) {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::OutOfRange,
+                        set.span,
+                        format!("evaluation seed {} is given twice", seeds[k]),
+                    )
+                    .with_label("repeated seed")
+                    .with_note("each seed's episodes would count twice in the success rate"),
+                );
+            }
+        }
         let frontier = match s.get("frontier").map(|x| &x.value) {
             Some(Const::Sym(w)) if w == "naive_merge" => FrontierUpdate::NaiveMerge,
             Some(Const::Call(_, args)) => {

@@ -15,6 +15,7 @@ check or demonstrations that cannot be made, 2 bad arguments, files or directori
 from __future__ import annotations
 
 import argparse
+import json
 import pickle
 import signal
 import sys
@@ -74,6 +75,11 @@ def cmd_run(argv: Sequence[str]) -> int:
 
     task = load_task(args.task, args.set)
     out = Path(args.out) if args.out else Path("runs") / f"{task.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    try:
+        str(out).encode("utf-8")
+    except UnicodeEncodeError:
+        # TensorBoard writes its logs by UTF-8 name: it failed after set-up, on every resume.
+        raise UsageError(f"--out {str(out)!r} is not valid UTF-8; choose a name that is") from None
     # Before the demonstrations are made and the env is built, not after.
     check_dir(out, "--out" if args.out else "the run directory")
     from .rundir import RunDir
@@ -130,6 +136,7 @@ def _resume(args: Any) -> int:
     if args.seed is not None and seed is not None and args.seed != seed:
         raise UsageError(f"--seed {args.seed}: the run in {rd.root} has seed {seed}, which a resume keeps")
     task = load_task(rd.root / "task.task", [*cfg.get("overrides", []), *args.set])
+    _check_same_task(rd.root, cfg, task)
     demos_file = rd.root / "demos.npz"
     try:
         demos, _ = load_episodes(demos_file)
@@ -153,8 +160,47 @@ def _resume(args: Any) -> int:
     return 0
 
 
+def _check_same_task(root: Path, cfg: dict[str, Any], task: Any) -> None:
+    """The run's task.task must still be the task config.json says it ran: an edited or
+    swapped file would evaluate one task's policy on another, or set every cycle aside
+    as damaged when its policy does not fit the new env. Only what a resume may change
+    (cycles, timesteps) and where the demonstrations are read from may differ."""
+    from .rundir import _default
+
+    saved = cfg.get("task")
+    if not isinstance(saved, dict):
+        return  # a run directory from before config.json kept the task
+
+    def norm(doc: dict[str, Any]) -> dict[str, Any]:
+        doc = json.loads(json.dumps(doc, default=_default))
+        for key in RESUMABLE:
+            block, _, name = key.partition(".")
+            if isinstance(doc.get(block), dict):
+                doc[block].pop(name, None)
+        if isinstance(doc.get("demos"), dict):
+            doc["demos"].pop("path", None)
+            doc["demos"].pop("source", None)
+        return doc
+
+    now, then = norm(task.to_dict()), norm(saved)
+    differ = sorted(k for k in set(now) | set(then) if now.get(k) != then.get(k))
+    if differ:
+        parts = ", ".join(f"`{k}`" for k in differ)
+        raise UsageError(
+            f"{root / 'task.task'} is not the task this run was started with ({parts} differ from "
+            f"config.json): a resumed run goes on with its own task; restore the file or start a new run"
+        )
+
+
 def _interrupted(out: Path) -> int:
-    print(f"interrupted: stlc run --resume {out} goes on from the last finished cycle", file=sys.stderr)
+    if (Path(out) / "config.json").is_file():
+        print(f"interrupted: stlc run --resume {out} goes on from the last finished cycle", file=sys.stderr)
+    else:
+        # Stopped during set-up: there is no run to resume yet.
+        print(
+            f"interrupted before the run in {out} was set up: nothing to resume; start it again",
+            file=sys.stderr,
+        )
     return 130
 
 
@@ -251,5 +297,12 @@ def exit_status(code: int) -> int:
     return code
 
 
+def _finished(code: int) -> int:
+    """The command is over and what it wrote is committed: a SIGTERM from now on (while
+    the interpreter shuts down) would only print a traceback from the handler."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    return code
+
+
 if __name__ == "__main__":
-    sys.exit(exit_status(main()))
+    sys.exit(exit_status(_finished(main())))

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _checks
 from .checkpoint import committed_state, load_latest
 from .episode import Episode, rollout, save_episodes
 from .features import Featurizer
@@ -118,6 +119,12 @@ def run(
     finished cycle starts over. `warn` gets the warnings (default: stderr). `progress`: a
     progress.RunProgress, or True for the live display on stderr (lines when it is no
     terminal), False for none."""
+    if seed is not None:
+        # NumPy's and SB3's seeding take [0, 2**32 - 1]; a larger seed failed only after
+        # the run directory was set up, and then could not be resumed.
+        seed = _checks.integer("seed", seed, 0)
+        if seed > 2**32 - 1:
+            raise ValueError(f"seed must be at most {2**32 - 1}, got {seed}")
     if not isinstance(progress, RunProgress):
         progress = RunProgress(mode_for(False) if progress else "off")
     try:
@@ -136,6 +143,7 @@ def run(
             warn=progress.wrap(warn if warn is not None else _stderr),
         )
     finally:
+        RunDir(out).unlock()
         progress.close()
 
 
@@ -193,6 +201,7 @@ def _run(
         )
     state = None
     if resume:
+        rd.lock()
         state = committed_state(rd, say_warning)
         if state is not None:
             done = _finished(rd, task, state, log, say_warning)
@@ -224,6 +233,7 @@ def _run(
                 p, task, list(demos), score(task, demos), {"source": str(demos_path or "")}
             ),  # noqa: E501
         )
+        rd.lock()
 
     # The Monitor CSVs, once the directory is set up (or restarted); a resumed run's go on.
     training.log_monitors(venv, rd.root, append=ck is not None)

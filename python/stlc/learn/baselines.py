@@ -189,6 +189,7 @@ def run_imitation(
 
     check(task)
     if resume:
+        rd.lock()
         summary_path = rd.root / "summary.json"
         if summary_path.is_file():
             try:
@@ -210,6 +211,7 @@ def run_imitation(
                 p, task, list(demos), score(task, demos), {"source": str(demos_path or "")}
             ),  # noqa: E501
         )
+        rd.lock()
     t0 = time.time()
     model = _policy_model(task, venv, seed, str(rd.tensorboard))
     lc = task.learn

@@ -19,7 +19,7 @@ def _spec() -> dict[str, Any]:
     return dict(json.loads(_cli_spec()))
 
 
-def _int_at_least(minimum: int) -> Callable[[str], int]:
+def _int_in(minimum: int, maximum: int) -> Callable[[str], int]:
     def parse(text: str) -> int:
         try:
             value = int(text)
@@ -27,6 +27,8 @@ def _int_at_least(minimum: int) -> Callable[[str], int]:
             raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"{value} is below the minimum {minimum}")
+        if value > maximum:
+            raise argparse.ArgumentTypeError(f"{value} is above the maximum {maximum}")
         return value
 
     return parse
@@ -49,7 +51,7 @@ def parser(command: str, prog: str | None = None) -> argparse.ArgumentParser:
         elif kind == "path":
             kw["type"] = Path
         elif kind == "int":
-            kw["type"] = _int_at_least(int(a["min"]))
+            kw["type"] = _int_in(int(a["min"]), int(a["max"]))
         elif kind == "choice":
             kw["choices"] = list(a["choices"])
         if a["positional"]:

@@ -11,6 +11,7 @@
                              a run with no learned reward (reward.source = env_* or
                              constant) fits no model, so it has no reward_model.npz
     DIR/state.json           the last finished cycle (written after its directory, atomically)
+    DIR/.lock                held (flock) by the process working on the run
     DIR/metrics.csv          one row per cycle
     DIR/tb/                  TensorBoard logs
     DIR/monitor/             one SB3 Monitor CSV per training env (train_<i>.monitor.csv)
@@ -67,6 +68,11 @@ BUFFER_FILES = ("replay.pkl", "tape.npz")
 # What a new run writes before config.json; a directory holding only these was stopped
 # while it was being set up, and a new run may take it over.
 SETUP_FILES = ("task.task", "demos.npz", "demos.json")
+# Held (flock) by the process working on the run: a second `stlc run --resume` of the same
+# directory would write every cycle twice and leave config.json, state.json and the
+# summary disagreeing. The kernel drops the lock when the process dies, however it dies.
+LOCK_FILE = ".lock"
+_HELD: dict[Path, Any] = {}
 _CYCLE = re.compile(r"^cycle_(\d+)$")
 
 
@@ -126,7 +132,7 @@ class RunDir:
             return json.loads(path.read_text())
         except FileNotFoundError:
             raise DamagedFile(path, "missing", hint) from None
-        except (ValueError, UnicodeDecodeError) as e:  # json.JSONDecodeError is a ValueError
+        except (OSError, ValueError, UnicodeDecodeError) as e:  # JSONDecodeError is a ValueError
             raise DamagedFile(path, reason_of(e), hint) from None
 
     def config(self) -> dict[str, Any]:
@@ -141,11 +147,21 @@ class RunDir:
         """state.json, or None when there is none (no cycle finished). Raises DamagedFile
         when it cannot be read; `committed_state` falls back to the cycle directories."""
         p = self.root / "state.json"
-        if not p.is_file():
+        if not p.exists():
+            if self.finished_cycles():
+                # Cycle directories are committed before state.json records them: with
+                # one in place, a missing state.json is damage to rebuild, never a run
+                # with nothing finished (which would train those cycles again).
+                raise DamagedFile(p, "missing")
             return None
         doc = self.read_json(p)
-        if not isinstance(doc, dict) or not isinstance(doc.get("cycle"), int):
+        if not isinstance(doc, dict) or not isinstance(doc.get("cycle"), int) or doc["cycle"] < 1:
             raise DamagedFile(p, "no `cycle` in it")
+        metrics = doc.get("metrics")
+        rows = metrics if isinstance(metrics, list) else []
+        cycles = [m.get("cycle") if isinstance(m, dict) else None for m in rows]
+        if cycles != list(range(1, doc["cycle"] + 1)):
+            raise DamagedFile(p, f"its metrics do not list cycles 1 to {doc['cycle']}")
         return doc
 
     def finished_cycles(self) -> list[int]:
@@ -174,7 +190,8 @@ class RunDir:
         if not self.root.is_dir():
             raise RunDirError(f"--out {self.root} is a file, not a directory")
         left = [p.name for p in self.root.iterdir()]
-        if any(not (n in SETUP_FILES or (n.startswith(".") and n.endswith(".tmp"))) for n in left):
+        setup = (*SETUP_FILES, LOCK_FILE)
+        if any(not (n in setup or (n.startswith(".") and n.endswith(".tmp"))) for n in left):
             raise FileExistsError(f"{self.root} exists and is not empty (pass --resume to continue it)")
 
     def setup(self, task_source: str | None, config: Mapping[str, Any], write_demos: Any) -> None:
@@ -192,6 +209,37 @@ class RunDir:
             shutil.rmtree(self.root / name, ignore_errors=True)
         for name in ("state.json", "metrics.csv", "summary.json", "report.md"):
             (self.root / name).unlink(missing_ok=True)
+
+    # -- one process at a time
+    def lock(self) -> None:
+        """Take the run's lock (the directory must exist), or raise RunDirError naming the
+        process that holds it. Held until `unlock` or the end of the process."""
+        import fcntl
+
+        key = self.root.resolve()
+        if key in _HELD:
+            return
+        f = open(self.root / LOCK_FILE, "a+")  # noqa: SIM115 (held past this function)
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.seek(0)
+            pid = f.read().strip()
+            f.close()
+            who = f" (pid {pid})" if pid.isdigit() else ""
+            raise RunDirError(
+                f"{self.root} is in use by another stlc run{who}: let it finish or stop it first"
+            ) from None
+        f.seek(0)
+        f.truncate()
+        f.write(f"{os.getpid()}\n")
+        f.flush()
+        _HELD[key] = f
+
+    def unlock(self) -> None:
+        f = _HELD.pop(self.root.resolve(), None)
+        if f is not None:
+            f.close()
 
     # -- writing
     def write_json(self, path: Path, doc: Any) -> None:
