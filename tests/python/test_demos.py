@@ -313,3 +313,15 @@ def test_command_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert main_demos(["--count"]) == 2
     assert main_demos([str(tmp_path / "none.task")]) == 1
     assert "error:" in capsys.readouterr().err
+
+
+def test_generate_demos_checks_the_kinds_of_its_counts() -> None:
+    # int() would have made 2.5 into 2 demonstrations, "3" into 3 and True into 1.
+    from stlc.learn.demos import generate_demos
+
+    task = stlc.load(TASKS / "frozenlake4x4.task")
+    for kw, err in [({"count": 2.5}, TypeError), ({"count": "3"}, TypeError), ({"count": True}, TypeError)]:
+        with pytest.raises(err, match="count must be an int"):
+            generate_demos(task, **kw)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="seed must be at least 0"):
+        generate_demos(task, seed=-1)

@@ -30,6 +30,7 @@ from typing import Any, Callable, TextIO
 
 import numpy as np
 
+from .. import _checks
 from .episode import Episode, load_episodes, rollout, save_episodes, signals_of
 from .experts import Policy, RLExpert, expert_rl, family, plan, quiet_stdout, scripted_policy
 from .writable import check_file
@@ -152,11 +153,18 @@ def generate_demos(
     cfg = task.demos
     given = cfg.source if source is None else source
     src = str(given)
-    count = int(cfg.count if count is None else count)
+    # int() would turn 2.5 into 2, "3" into 3 and True into 1: the kinds are checked.
+    count = int(cfg.count) if count is None else _checks.integer("count", count)
     # A smaller count than the task's keeps as many successes as still fit.
-    successful = int(min(cfg.successful, count) if successful is None else successful)
-    seed = int(cfg.seed if seed is None else seed)
-    expert_steps = int(cfg.expert_steps if expert_steps is None else expert_steps)
+    if successful is None:
+        successful = int(min(cfg.successful, count))
+    else:
+        successful = _checks.integer("successful", successful)
+    seed = int(cfg.seed) if seed is None else _checks.integer("seed", seed, 0)
+    if expert_steps is None:
+        expert_steps = int(cfg.expert_steps)
+    else:
+        expert_steps = _checks.integer("expert_steps", expert_steps, 1)
     if count < 1 or not 0 <= successful <= count:
         raise ValueError(f"need 0 <= successful <= count and count >= 1, got {successful} of {count}")
     recorded = _file_source(given)

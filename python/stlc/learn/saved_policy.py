@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .. import _checks
 from .rundir import RunDir, RunDirError
 
 __all__ = ["SavedPolicy", "load", "open_run"]
@@ -123,6 +124,9 @@ def load(root: str | Path, cycle: int | None = None, task: Any = None) -> SavedP
     has it already (the report)."""
     from . import training
 
+    if cycle is not None:
+        # `True` would be "cycle True", `1.0` a format error deep in a message.
+        cycle = _checks.integer("cycle", cycle, 1)
     rd, task = open_run(root, task)
     where, c, note = locate(rd, task, cycle)
     training.use_threads(int(task.learn.threads))
