@@ -675,16 +675,7 @@ mod tests {
             s
         )
         .is_err());
-        let g = Gp::new(
-            vec![0.0; 2],
-            vec![1.0],
-            vec![0.0; 2],
-            &[1.0; 2],
-            &[1.0; 2],
-            s,
-        )
-        .unwrap();
-        let m = RewardModel::Gp(g);
+        let m = one_point_gp(s);
         assert!(m.predict(&[0.0]).is_err());
         assert!(m.predict(&[0.0, f64::NAN]).is_err());
         assert_eq!(m.predict(&[0.0, 0.0]).unwrap(), 1.0);
@@ -697,6 +688,21 @@ mod tests {
             .unwrap_err()
             .0
             .contains("not whole rows of 2"));
+    }
+
+    /// A GP over two features with one training point at the origin, weight 1.
+    fn one_point_gp(s: GpScalars) -> RewardModel {
+        RewardModel::Gp(
+            Gp::new(
+                vec![0.0; 2],
+                vec![1.0],
+                vec![0.0; 2],
+                &[1.0; 2],
+                &[1.0; 2],
+                s,
+            )
+            .unwrap(),
+        )
     }
 
     #[test]
@@ -740,16 +746,7 @@ mod tests {
             constant: 0.25,
             range: 1.0,
         };
-        let g = Gp::new(
-            vec![0.0; 2],
-            vec![1.0],
-            vec![0.0; 2],
-            &[1.0; 2],
-            &[1.0; 2],
-            s,
-        )
-        .unwrap();
-        let g = RewardModel::Gp(g);
+        let g = one_point_gp(s);
         assert_eq!(g.predict(&[1e200, 1e200]).unwrap(), 0.25);
         assert_eq!(g.predict(&[0.0, 0.0]).unwrap(), 1.0);
         assert_eq!(

@@ -821,46 +821,36 @@ impl Scope<'_> {
                         ArithOp::Mul => x * y,
                         ArithOp::Div => x / y,
                     };
-                    if raw.is_nan() {
+                    // NaN has no value; finite numbers that overflow (`1e308 * 10`,
+                    // `1 / 0`) would become a threshold of ±inf, a robustness of ∓inf
+                    // everywhere, not the number that was written.
+                    let problem = if raw.is_nan() {
+                        Some((
+                            "has no value",
+                            "undefined (not a number)",
+                            "`0/0`, `inf - inf`, `0 * inf` and `inf / inf` are undefined",
+                        ))
+                    } else if raw.is_infinite() && x.is_finite() && y.is_finite() {
+                        let label = if arith == ArithOp::Div && y == 0.0 {
+                            "division by zero"
+                        } else {
+                            "overflows a 64-bit float"
+                        };
+                        let note = "write `inf` or `-inf` if an infinite bound is meant";
+                        Some(("has no finite value", label, note))
+                    } else {
+                        None
+                    };
+                    if let Some((what, label, note)) = problem {
+                        let (x, sym, y) = (crate::show::num(x), op.symbol(), crate::show::num(y));
                         self.sink.push(
                             Diagnostic::error(
                                 Code::UndefinedConstant,
                                 span,
-                                format!(
-                                    "`{} {} {}` has no value",
-                                    crate::show::num(x),
-                                    op.symbol(),
-                                    crate::show::num(y)
-                                ),
+                                format!("`{x} {sym} {y}` {what}"),
                             )
-                            .with_label("undefined (not a number)")
-                            .with_note(
-                                "`0/0`, `inf - inf`, `0 * inf` and `inf / inf` are undefined",
-                            ),
-                        );
-                        return Checked::Error;
-                    }
-                    // Finite numbers that overflow (`1e308 * 10`, `1 / 0`) would become
-                    // a threshold of ±inf: a robustness of ∓inf everywhere, not the
-                    // number that was written.
-                    if raw.is_infinite() && x.is_finite() && y.is_finite() {
-                        self.sink.push(
-                            Diagnostic::error(
-                                Code::UndefinedConstant,
-                                span,
-                                format!(
-                                    "`{} {} {}` has no finite value",
-                                    crate::show::num(x),
-                                    op.symbol(),
-                                    crate::show::num(y)
-                                ),
-                            )
-                            .with_label(if arith == ArithOp::Div && y == 0.0 {
-                                "division by zero"
-                            } else {
-                                "overflows a 64-bit float"
-                            })
-                            .with_note("write `inf` or `-inf` if an infinite bound is meant"),
+                            .with_label(label)
+                            .with_note(note),
                         );
                         return Checked::Error;
                     }
