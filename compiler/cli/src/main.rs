@@ -138,7 +138,7 @@ fn main() -> ExitCode {
         Some(("run", m)) => match (m.get_one::<PathBuf>("task"), m.get_one::<PathBuf>("resume")) {
             (Some(task), _) => learn("run", task),
             // A resumed run goes on with the task file saved in its directory.
-            (None, Some(dir)) => learn("run", &dir.join("task.task")),
+            (None, Some(dir)) => resume(dir),
             (None, None) => EXIT_USAGE, // clap requires one of them
         },
         Some(("demos", m)) => match m.get_one::<PathBuf>("task") {
@@ -424,6 +424,24 @@ fn show_task(path: &Path, format: Format, overrides: &Overrides) -> u8 {
 /// `stlc run` / `stlc demos`: check the task with the overrides (diagnostics as `stlc
 /// check` prints them, all on stderr so stdout stays Python's), then hand over to
 /// `python -m stlc.learn COMMAND` with the arguments exactly as given.
+/// `stlc run --resume DIR`: the same one-line refusals as Python gives, before its saved
+/// task is checked (`cannot read DIR/task.task` said less).
+fn resume(dir: &Path) -> u8 {
+    if !dir.is_dir() {
+        errln!("error: --resume {}: no such directory", dir.display());
+        return EXIT_USAGE;
+    }
+    let task = dir.join("task.task");
+    if !task.is_file() {
+        errln!(
+            "error: {} is not a run directory (no task.task)",
+            dir.display()
+        );
+        return EXIT_USAGE;
+    }
+    learn("run", &task)
+}
+
 fn learn(command: &str, task: &Path) -> u8 {
     let args = launch::original_args(command);
     let overrides = Overrides::new("--set", launch::set_values(&args));

@@ -802,3 +802,26 @@ fn many_syntax_errors_are_reported_in_linear_time() {
     // No timing threshold (the machine may be loaded): the elapsed time is only printed.
     eprintln!("20 000 syntax errors in {:?}", start.elapsed());
 }
+
+#[test]
+fn resume_of_what_is_not_a_run_is_one_line() {
+    let dir = scratch("resume");
+    let missing = dir.join("nope");
+    let out = run(&["run", "--resume", s(&missing)]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert_eq!(
+        err,
+        format!("error: --resume {}: no such directory\n", missing.display())
+    );
+    let out = run(&["run", "--resume", s(&dir)]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert_eq!(
+        err,
+        format!(
+            "error: {} is not a run directory (no task.task)\n",
+            dir.display()
+        )
+    );
+}
