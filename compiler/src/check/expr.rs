@@ -1096,11 +1096,11 @@ impl Scope<'_> {
                     return None;
                 };
                 let samples = v * unit.seconds() / dt;
-                let rounded = samples.round();
+                let whole = near_whole(samples);
                 // A positive time that rounds to no samples at all is not "0 up to
                 // rounding": it is shorter than one sample (or the period is huge).
-                let below_one = rounded == 0.0 && v != 0.0;
-                if below_one || (samples - rounded).abs() > 1e-9 * rounded.abs().max(1.0) {
+                let below_one = samples.round() == 0.0 && v != 0.0;
+                let Some(rounded) = whole.filter(|_| !below_one) else {
                     // Below one sample, 0 would make the operator look at one instant.
                     let whole = if below_one {
                         vec![1.0]
@@ -1133,7 +1133,7 @@ impl Scope<'_> {
                         .with_hint_opt((!hint.is_empty()).then(|| format!("use {hint}"))),
                     );
                     return None;
-                }
+                };
                 rounded
             }
         };
@@ -1154,12 +1154,14 @@ impl Scope<'_> {
 /// `first_time(φ) <= 0.3s` holds when φ first holds at sample 3.
 fn duration_samples(seconds: f64, dt: f64) -> f64 {
     let samples = seconds / dt;
+    near_whole(samples).unwrap_or(samples)
+}
+
+/// The whole number `samples` is up to rounding (0.3 / 0.1 = 2.9999999999999996 is 3),
+/// relative to its size; `None` when it is not one.
+fn near_whole(samples: f64) -> Option<f64> {
     let rounded = samples.round();
-    if (samples - rounded).abs() <= 1e-9 * rounded.abs().max(1.0) {
-        rounded
-    } else {
-        samples
-    }
+    ((samples - rounded).abs() <= 1e-9 * rounded.abs().max(1.0)).then_some(rounded)
 }
 
 /// `n` samples in seconds, written as briefly as reads back as exactly `n` samples: a
