@@ -243,6 +243,35 @@ impl RewardFeatures {
     }
 }
 
+/// What advances a demonstration's inferred reward where its fitness is flat
+/// (`reward.progress`; docs/algorithm.md, "Reward inference").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RewardProgress {
+    /// Time: half of a satisfying episode's ramp is t/L, and a violating episode that
+    /// never lost fitness descends with t/L.
+    Time,
+    /// What the reward model sees: half of a satisfying ramp is the distance moved in the
+    /// model's features, and a violating episode that never lost fitness gets 0.
+    Features,
+}
+
+impl RewardProgress {
+    pub fn name(self) -> &'static str {
+        match self {
+            RewardProgress::Time => "time",
+            RewardProgress::Features => "features",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<RewardProgress> {
+        match s {
+            "time" => Some(RewardProgress::Time),
+            "features" => Some(RewardProgress::Features),
+            _ => None,
+        }
+    }
+}
+
 /// The environment's own reward, for the baseline that learns from it
 /// (`reward.source = env_dense` / `env_sparse`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -296,6 +325,7 @@ pub struct RewardConfig {
     pub lr: f64,
     pub form: RewardForm,
     pub features: RewardFeatures,
+    pub progress: RewardProgress,
     pub source: RewardSource,
 }
 

@@ -434,11 +434,16 @@ mod tests {
         assert_eq!(task.learn.gamma, 0.5);
         assert_eq!(task.learn.timesteps, 50_000);
         assert!(check(&[]).overrides.is_none());
-        let task = check(&["reward.form=offset", "reward.features=inputs"])
-            .task
-            .expect("checks");
+        let task = check(&[
+            "reward.form=offset",
+            "reward.features=inputs",
+            "reward.progress=features",
+        ])
+        .task
+        .expect("checks");
         assert_eq!(task.reward.form, crate::hir::RewardForm::Offset);
         assert_eq!(task.reward.features, crate::hir::RewardFeatures::Inputs);
+        assert_eq!(task.reward.progress, crate::hir::RewardProgress::Features);
     }
 
     #[test]

@@ -305,9 +305,10 @@ pub fn text(task: &Task) -> String {
     );
     let _ = writeln!(
         o,
-        "    form {}, features {}",
+        "    form {}, features {}, progress {}",
         r.form.name(),
-        r.features.name()
+        r.features.name(),
+        r.progress.name()
     );
     // Said only when it is not AL-STL's own reward, so that a baseline cannot pass for it.
     match r.source {
@@ -469,6 +470,7 @@ pub fn json(task: &Task) -> serde_json::Value {
             "lr": task.reward.lr,
             "form": task.reward.form.name(),
             "features": task.reward.features.name(),
+            "progress": task.reward.progress.name(),
             "source": source_json_reward(task.reward.source),
         },
         "learn": learn_json(task),

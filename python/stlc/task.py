@@ -162,6 +162,8 @@ class RewardConfig:
     form: str
     # What the reward model reads: "signals" or "inputs".
     features: str
+    # What advances an inferred reward where fitness is flat: "time" or "features".
+    progress: str = "time"
     # The reward the policy is trained on (AL-STL's learned one unless a baseline says so).
     source: RewardSource = RewardSource("learned")
 
@@ -463,6 +465,7 @@ class Task:
             r["lr"],
             r["form"],
             r["features"],
+            r["progress"],
             _setting(RewardSource, r["source"]),
         )
         lr = dict(d["learn"])

@@ -72,13 +72,14 @@ def assert_complete_run_dir(out: Path, cycles: int) -> None:
             "candidate.npz",
             "candidate.json",
             "graph.json",
+            "reward_profile.json",
             "cycle.json",
         ):
             assert (d / name).is_file(), f"{d.name}/{name}"
         cand = json.loads((d / "candidate.json").read_text())
         assert all("pga" in e for e in cand["episodes"])
     report = (out / "report.md").read_text()
-    for png in ("pga.png", "weights.png", "success.png"):
+    for png in ("pga.png", "weights.png", "success.png", "reward.png"):
         assert (out / "plots" / png).stat().st_size > 1000
         assert f"plots/{png}" in report
     assert any((out / "tb").rglob("events.out.tfevents*")), "TensorBoard logs"

@@ -88,7 +88,8 @@ def test_satisfied_ramp_and_ranks() -> None:
     assert ends[0] > ends[1] > ends[2] > 0
 
 
-def test_violators_descend_from_zero_where_they_lose_ground() -> None:
+@pytest.mark.parametrize("progress", ["time", "features"])
+def test_violators_descend_from_zero_where_they_lose_ground(progress: str) -> None:
     lake = stlc.load(ROOT / "tasks/frozenlake4x4.task")
 
     def walk(goal: list[float], hole: list[float]) -> Episode:
@@ -102,7 +103,7 @@ def test_violators_descend_from_zero_where_they_lose_ground() -> None:
 
     good = walk([6, 5, 4, 3, 2, 1, 0], [2, 2, 1, 1, 1, 1, 1])
     bad = walk([6, 5, 4, 4, 3], [2, 2, 1, 1, 0])  # next to a hole, then into it
-    d = infer_rewards(lake, [good, bad], rng=0)
+    d = infer_rewards(lake, [good, bad], rng=0, progress=progress)
     e = d.episodes[1]
     assert not e.satisfied and e.rank == 1
     y = e.raw_target
@@ -112,6 +113,58 @@ def test_violators_descend_from_zero_where_they_lose_ground() -> None:
     p = e.fitness
     new_min = np.concatenate([[False], p[1:] < np.minimum.accumulate(p)[:-1] - 1e-12])
     assert np.all((np.diff(y) < -1e-15) == new_min[1:])
+
+
+def test_progress_features_moves_targets_only_where_the_model_sees_a_change() -> None:
+    # A demonstration that waits at its starting distance, then approaches; a failed one
+    # that sits still at another distance and never loses fitness (Pick-and-Place's shape).
+    wait_then_go = line_episode(np.concatenate([np.full(10, 0.3), approach(0.3, 10)[1:]]))
+    stuck = line_episode(np.full(20, 0.25))  # never within reach's 0.2
+    timed = infer_rewards(REACH, [wait_then_go, stuck], rng=0, progress="time")
+    seen = infer_rewards(reach_task("model = mlp[8], progress = features"), [wait_then_go, stuck], rng=0)
+    assert seen.ranks.tolist() == timed.ranks.tolist() == [0, 1]
+    good_t, good_f = timed.episodes[0].raw_target, seen.episodes[0].raw_target
+    # With time, the waiting states (one and the same model input) get 0 … 0.45·κr_τ;
+    # with features, all of them get 0, and the approach carries the whole ramp.
+    assert np.ptp(good_t[:10]) > 0.1 * good_t[-1]
+    np.testing.assert_array_equal(good_f[:10], 0.0)
+    assert np.all(np.diff(good_f[9:]) > 0) and good_f[-1] == pytest.approx(good_t[-1])
+    # The distance moved is the clock: equal steps in d, equal steps in the second half.
+    ph = np.maximum.accumulate(seen.episodes[0].fitness)
+    fit_ramp = (ph - ph[0]) / (ph[-1] - ph[0])
+    clock = np.concatenate([np.zeros(10), np.arange(1, 11) / 10])
+    k = seen.episodes[0].factor * seen.episodes[0].r_tau
+    np.testing.assert_allclose(good_f, k * 0.5 * (fit_ramp + clock), atol=1e-12)
+    # The failed episode never lost fitness: no sample where its violation happens.
+    assert np.all(timed.episodes[1].raw_target[1:] < 0)
+    np.testing.assert_array_equal(seen.episodes[1].raw_target, 0.0)
+    with pytest.raises(ValueError, match="progress must be"):
+        infer_rewards(REACH, [wait_then_go], rng=0, progress="sideways")
+
+
+def test_reward_profile_is_the_model_along_each_feature(tmp_path: Path) -> None:
+    from stlc.learn import reward_profile
+    from stlc.learn.features import Featurizer
+
+    eps = [line_episode(approach(0.4, n)) for n in (30, 6, 15)] + [line_episode(np.full(20, 0.3))]
+    data = infer_rewards(REACH, eps, rng=0)
+    feat = Featurizer(REACH)
+    model = MLPReward((16,), epochs=30, seed=0)
+    model.fit(feat(data.X), data.y)
+    prof = reward_profile.profile(model, feat, data, reward_profile.satisfied_rows(data), cycle=3)
+    assert prof["cycle"] == 3 and prof["features"] == ["d"]
+    (panel,) = prof["panels"]
+    grid = np.asarray(panel["grid"])
+    states = feat(data.X[data.from_state])[:, 0]
+    assert grid[0] < states.min() and grid[-1] > states.max()
+    np.testing.assert_allclose(panel["reward"], model.predict(grid[:, None]))
+    st = prof["states"]
+    assert len(st["target"]) == int(data.from_state.sum())
+    np.testing.assert_allclose(st["target"], data.y[data.from_state])
+    assert st["satisfied"].count(False) == 20  # the one violating episode's states
+    assert reward_profile.plot(tmp_path / "reward.png", "reach", prof)
+    assert (tmp_path / "reward.png").stat().st_size > 1000
+    assert not reward_profile.plot(tmp_path / "none.png", "reach", {"panels": []})
 
 
 def test_violators_negative_and_worse_ranks_more_negative() -> None:

@@ -112,7 +112,7 @@ def test_report_is_written_after_every_cycle(lake: dict[str, Any]) -> None:
     assert "run (in progress)" in one and "200 of 400 steps in 1 of 2 cycles so far" in one
     assert "## Evaluation" not in one and "| 1 | 200 |" in one and "| 2 | 400 |" not in one
     assert "| 200 |" in one.split("## Learning curve")[1]  # the curve point of cycle 1
-    assert lake["after_one"]["plots"] == ["curve.png", "pga.png", "success.png", "weights.png"]
+    assert lake["after_one"]["plots"] == ["curve.png", "pga.png", "reward.png", "success.png", "weights.png"]
     final = (lake["out"] / "report.md").read_text()
     assert "(in progress)" not in final and "## Evaluation" in final
     assert "| 1 | 200 |" in final and "| 2 | 400 |" in final

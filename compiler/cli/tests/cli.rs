@@ -119,13 +119,18 @@ fn show_and_explain() {
     assert!(s.contains("always (first_time(d <= 0.2) <= 50)"), "{s}");
     let out = stlc(&["show", "--format", "json", "tasks/panda_reach.task"]);
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let (form, features) = (&doc["reward"]["form"], &doc["reward"]["features"]);
+    let r = &doc["reward"];
     let line = format!(
-        "form {}, features {}",
-        form.as_str().unwrap(),
-        features.as_str().unwrap()
+        "form {}, features {}, progress {}",
+        r["form"].as_str().unwrap(),
+        r["features"].as_str().unwrap(),
+        r["progress"].as_str().unwrap()
     );
     assert!(s.contains(&line), "{line}\n{s}");
+    assert_eq!(r["progress"], "time", "the default");
+    let out = stlc(&["show", "--format", "json", "tasks/pick_place.task"]);
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["reward"]["progress"], "features");
     let out = stlc(&["show", "--format", "json", "tasks/door.task"]);
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(

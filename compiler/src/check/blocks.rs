@@ -13,7 +13,7 @@ use crate::envs::{ActionSpace, EnvSchema};
 use crate::hir::{
     Algo, Backend, DemoBuffer, DemoSource, DemosConfig, Device, EnvReward, FinalPolicy,
     FrontierUpdate, LearnConfig, Normalization, RewardConfig, RewardFeatures, RewardForm,
-    RewardModel, RewardSource, Signal, Statistic,
+    RewardModel, RewardProgress, RewardSource, Signal, Statistic,
 };
 use crate::suggest;
 
@@ -271,6 +271,10 @@ impl BlockChecker<'_> {
                 .word("features")
                 .and_then(RewardFeatures::parse)
                 .unwrap_or(RewardFeatures::Signals),
+            progress: get
+                .word("progress")
+                .and_then(RewardProgress::parse)
+                .unwrap_or(RewardProgress::Time),
             source: match s.get("source").map(|x| &x.value) {
                 Some(Const::Sym(w)) if w == "constant" => RewardSource::Constant,
                 Some(Const::Sym(w)) if w == "env_dense" => RewardSource::Env(EnvReward::Dense),

@@ -72,6 +72,7 @@ def _cycle_writer(
     new_frontier: list[Episode],
     tape: Any,
     off_policy: bool,
+    profile: dict[str, Any] | None = None,
 ) -> Callable[[Path], None]:
     """What one finished cycle leaves in its directory. The replay buffer and its tape go
     there too, so that one rename commits them with the policy they belong to."""
@@ -89,6 +90,8 @@ def _cycle_writer(
         save_scored(d / "candidate.npz", task, candidate[0], candidate[1], {"cycle": c, "role": "candidate"})
         save_episodes(d / "frontier_next.npz", new_frontier, {"cycle": c, "role": "frontier after update"})
         rd.write_json(d / "graph.json", graph)
+        if profile is not None:  # the reward along each feature (reward_profile.py)
+            rd.write_json(d / "reward_profile.json", profile)
         rd.write_json(d / "cycle.json", record)
 
     return fill
@@ -166,7 +169,7 @@ def _run(
     resume_overrides: Sequence[str],
     warn: Log,
 ) -> RunResult:
-    from . import baselines, evaluate, methods, report, training
+    from . import baselines, evaluate, methods, report, reward_profile, training
     from . import curve as learning_curve
     from .buffers import prefill
     from .reward import infer_rewards, make_reward_model
@@ -313,6 +316,7 @@ def _run(
         seen = {_fingerprint(f) for f in frontier}
         pool = [*frontier, *(d for d in demos if _fingerprint(d) not in seen)]
         model_r: Any = None
+        profile: dict[str, Any] | None = None
         fit: dict[str, Any] = {}
         points = relabelled = 0
         if learns_reward:
@@ -320,6 +324,7 @@ def _run(
             model_r = make_reward_model(task, seed=seed + c)
             fit = model_r.fit(feat(data.X), data.y)
             points = len(data.y)
+            profile = reward_profile.profile(model_r, feat, data, reward_profile.satisfied_rows(data), c)
             training.set_reward_model(venv, holder, model_r, feat, settings.offset)
             relabelled = training.relabel(agent, tape, holder, settings.shaping_gamma)
         if off_policy and lc.demo_buffer == "symmetric":
@@ -406,6 +411,7 @@ def _run(
             new_frontier,
             tape,
             off_policy,
+            profile,
         )
         rd.commit_cycle(c, fill, {"cycle": c, "metrics": metrics, "wall_s": wall, "converged": converged})
         rd.write_metrics(metrics)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from . import reward_profile
 from .explain import failure_section
 from .plotting import save_png
 from .rundir import RunDir
@@ -77,7 +78,23 @@ def plot_cycles(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]]) -> 
     axes[1].set_ylabel("episode length (steps)")
     fig.suptitle(f"{task.name}: candidate rollouts")
     save(fig, "success.png")
+    profile = _last_profile(rd)
+    if profile is not None and reward_profile.plot(rd.plots / "reward.png", task.name, profile):
+        out.append("reward.png")
     return out
+
+
+def _last_profile(rd: RunDir) -> dict[str, Any] | None:
+    """The reward profile of the last finished cycle that has one (runs with no learned
+    reward, and runs made before profiles were written, have none)."""
+    import json
+
+    for c in sorted(rd.finished_cycles(), reverse=True):
+        path = rd.cycle(c) / "reward_profile.json"
+        if path.exists():
+            with open(path, encoding="utf-8") as f:
+                return dict(json.load(f))
+    return None
 
 
 def write(

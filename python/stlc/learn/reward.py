@@ -119,6 +119,7 @@ def infer_rewards(
     rng: RngLike = None,
     density: bool = True,
     violations: str = "descent",
+    progress: str | None = None,
 ) -> RewardData:
     """The reward data set of paper §3.2 (docs/algorithm.md) for `episodes` (the frontier F).
 
@@ -150,6 +151,18 @@ def infer_rewards(
        samples widen the reward's support around the demonstrated states while the
        states themselves keep the largest values.
     5. y ← Δ_R·y/max|y|, Δ_R = `task.reward.range`.
+
+    `progress` (default `task.reward.progress`): what advances a target where the
+    fitness is flat. `"time"`: as above, t/L. `"features"`: only what the reward model
+    can see (`Featurizer(task)`): the satisfying ramp's second half is the distance moved
+    in the model's features so far over the whole distance, each feature in units of its
+    spread over all the episodes' states (t/L when they never move), and a violating
+    episode whose fitness never fell gets 0 at every state: there is no sample where its
+    violation happens. Why: Pick-and-Place's features are d = ‖cube − target‖ alone,
+    which stays at its starting value until the gripper carries the cube. With `"time"`
+    the same d gets targets from 0 to +0.6 along a good demonstration and −3 along the
+    failed one (which sat at d ≈ 0.1), and the fitted GP rewarded the starting distances
+    over every distance on the way to the target (docs/algorithm.md).
 
     `rng`: a Generator, a seed, or None for `task.learn.seed` (the default is
     reproducible). Raises ValueError for an empty episode list, an episode without a
@@ -198,6 +211,11 @@ def infer_rewards(
     r_tau = R @ w
     ranks = [int(np.sum(r_tau > r + _TIE)) for r in r_tau]
 
+    mode = str(getattr(task.reward, "progress", "time") if progress is None else progress)
+    if mode not in ("time", "features"):
+        raise ValueError(f"progress must be 'time' or 'features', got {mode!r}")
+    clocks = _feature_clocks(task, inputs) if mode == "features" else None
+
     k, sigma = int(task.reward.samples), float(task.reward.sigma)
     blocks_x, blocks_y, blocks_state, targets = [], [], [], []
     row = 0
@@ -207,10 +225,10 @@ def infer_rewards(
         satisfied = bool(np.all(R[i] >= 0.0))
         if satisfied:
             factor = (m - ranks[i]) / m
-            y = _progress(p) * (factor * float(r_tau[i]))
+            y = _progress(p, None if clocks is None else clocks[i]) * (factor * float(r_tau[i]))
         elif violations == "descent":
             factor = (ranks[i] + 1) / m
-            y = -_ramp(-p) * (factor * abs(float(r_tau[i])))
+            y = -_ramp(-p, flat_zero=clocks is not None) * (factor * abs(float(r_tau[i])))
         elif violations == "spec":
             factor = (ranks[i] + 1) / m
             y = -factor * np.abs(p)
@@ -255,7 +273,31 @@ def infer_rewards(
     )
 
 
-def _progress(p: np.ndarray) -> np.ndarray:
+def _feature_clocks(task: Task, inputs: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """Per episode, 0 → 1: the distance moved in the reward model's features up to each
+    sample over the episode's whole distance (t/L when the features never move). Each
+    feature counts in units of its standard deviation over every episode's states, so
+    that a feature in metres and one in radians weigh alike."""
+    from .features import Featurizer
+
+    feat = Featurizer(task)
+    F = [np.asarray(feat(x), dtype=np.float64).reshape(len(x), -1) for x in inputs]
+    spread = np.concatenate(F).std(axis=0)
+    spread[~(spread > 0)] = 1.0
+    out = []
+    for f in F:
+        T = len(f)
+        step = np.linalg.norm(np.diff(f / spread, axis=0), axis=1) if T > 1 else np.zeros(0)
+        s = np.concatenate([[0.0], np.cumsum(step)])
+        out.append(s / s[-1] if T > 1 and s[-1] > 1e-12 else _time(T))
+    return out
+
+
+def _time(T: int) -> np.ndarray:
+    return np.ones(1) if T == 1 else np.arange(T) / (T - 1)
+
+
+def _progress(p: np.ndarray, clock: np.ndarray | None = None) -> np.ndarray:
     """The ramp of a satisfying episode: the mean of the fitness ramp and the time ramp t/L.
 
     Normalised prefix robustness saturates: `eventually (goal_dist < 0.5)` is −Δ·tanh(13.5/0.5)
@@ -263,22 +305,24 @@ def _progress(p: np.ndarray) -> np.ndarray:
     0 for most of a good demonstration and the reward it teaches is as sparse as the
     goal itself. A satisfying demonstration is progress at every step, so half of the
     ramp follows time; where the fitness does grow gradually (Reach's distance) the two
-    halves agree and this is the fitness ramp."""
+    halves agree and this is the fitness ramp. `clock` (progress = "features") replaces
+    time by the distance moved in the model's features."""
     T = len(p)
     if T == 1:
         return np.ones(1)
-    return 0.5 * (_ramp(p) + np.arange(T) / (T - 1))
+    return 0.5 * (_ramp(p) + (_time(T) if clock is None else clock))
 
 
-def _ramp(p: np.ndarray) -> np.ndarray:
-    """(p̂_t − p̂_0)/(p̂_L − p̂_0) for p̂ = cummax(p): 0 → 1, monotone; t/L when p̂ is flat."""
+def _ramp(p: np.ndarray, flat_zero: bool = False) -> np.ndarray:
+    """(p̂_t − p̂_0)/(p̂_L − p̂_0) for p̂ = cummax(p): 0 → 1, monotone. When p̂ is flat:
+    t/L, or 0 throughout with `flat_zero`."""
     T = len(p)
-    if T == 1:
+    if T == 1:  # the one sample is where the episode ends, whatever happened
         return np.ones(1)
     ph = np.maximum.accumulate(p)
     span = ph[-1] - ph[0]
     if span <= 1e-12 * max(1.0, abs(ph[-1])):
-        return np.arange(T) / (T - 1)
+        return np.zeros(T) if flat_zero else _time(T)
     return np.asarray((ph - ph[0]) / span)
 
 
