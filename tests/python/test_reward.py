@@ -140,6 +140,29 @@ def test_progress_features_moves_targets_only_where_the_model_sees_a_change() ->
     np.testing.assert_array_equal(seen.episodes[1].raw_target, 0.0)
     with pytest.raises(ValueError, match="progress must be"):
         infer_rewards(REACH, [wait_then_go], rng=0, progress="sideways")
+    # Satisfied from the first sample (flat fitness): the clock is the whole ramp, so the
+    # waiting states still get 0 (time would give them 0 … 0.45).
+    near = line_episode(np.concatenate([np.full(10, 0.1), np.linspace(0.1, 0.15, 6)[1:]]))
+    e = infer_rewards(REACH, [wait_then_go, near], rng=0, progress="features").episodes[1]
+    assert e.satisfied
+    np.testing.assert_array_equal(e.raw_target[:10], 0.0)
+    assert e.raw_target[-1] == pytest.approx(e.factor * e.r_tau)
+
+
+def test_progress_features_refuses_features_that_are_not_finite() -> None:
+    src = (ROOT / "tasks/panda_reach.task").read_text()
+    src = src.replace(
+        "reward { model = mlp[200, 200], range = 1.0, form = offset }", "reward { progress = features }"
+    )
+    src = src.replace(
+        "  signal d:", "  signal q: scalar = 1 / norm(obs.achieved_goal - obs.desired_goal)\n  signal d:"
+    )
+    task = stlc.compile(src, "inverse")
+    ep = line_episode(approach(0.3, 10))  # ends at d = 0: q = inf
+    with pytest.raises(
+        ValueError, match="episode 0: the reward model's features are not finite at sample 10"
+    ):
+        infer_rewards(task, [ep], rng=0)
 
 
 def test_reward_profile_is_the_model_along_each_feature(tmp_path: Path) -> None:
@@ -409,3 +432,27 @@ def test_reach_demos_reward_prefers_the_goal() -> None:
     # near-far gap is about 0, the ordering a coin flip); printed, not asserted.
     held_diff, held_wins = near_minus_far(range(100, 120))
     print(f"held-out goals: near - far = {held_diff:.3f}, near above far {100 * held_wins:.0f}%")
+
+
+def test_a_damaged_reward_profile_is_passed_over(tmp_path: Path) -> None:
+    # A figure's data: a torn or foreign reward_profile.json must not stop the report
+    # (and with it the summary) of a run; the last readable one is drawn instead.
+    import json
+
+    from stlc.learn import report
+    from stlc.learn.rundir import RunDir
+
+    good = {
+        "cycle": 1,
+        "features": ["d"],
+        "median": [0.1],
+        "panels": [{"feature": "d", "grid": [0.0, 0.2], "reward": [1.0, 0.0]}],
+        "states": {"features": [[0.1]], "target": [0.5], "satisfied": [True]},
+    }
+    rd = RunDir(tmp_path)
+    for c, text in ((1, json.dumps(good)), (2, '{"cycle": 2, "panels": [{"feat'), (3, "null")):
+        (rd.cycle(c)).mkdir(parents=True)
+        (rd.cycle(c) / "reward_profile.json").write_text(text)
+    assert report._last_profile(rd) == good
+    (rd.cycle(1) / "reward_profile.json").write_text('{"cycle": 1, "panels": [], "states": {}}')
+    assert report._last_profile(rd) is None

@@ -15,7 +15,7 @@ from typing import Any
 from . import reward_profile
 from .explain import failure_section
 from .plotting import save_png
-from .rundir import RunDir
+from .rundir import DamagedFile, RunDir
 from .trajectory_plot import section as trajectory_section
 
 __all__ = ["plot_cycles", "write"]
@@ -85,15 +85,20 @@ def plot_cycles(rd: RunDir, task: Any, metrics: Sequence[Mapping[str, Any]]) -> 
 
 
 def _last_profile(rd: RunDir) -> dict[str, Any] | None:
-    """The reward profile of the last finished cycle that has one (runs with no learned
-    reward, and runs made before profiles were written, have none)."""
-    import json
-
+    """The reward profile of the last finished cycle that has a readable one (runs with
+    no learned reward, and runs made before profiles were written, have none). A
+    damaged one is passed over: it is a figure, nothing a later cycle reads, and a run
+    must not fail to write its report, and so its summary, over it."""
     for c in sorted(rd.finished_cycles(), reverse=True):
         path = rd.cycle(c) / "reward_profile.json"
-        if path.exists():
-            with open(path, encoding="utf-8") as f:
-                return dict(json.load(f))
+        if not path.exists():
+            continue
+        try:
+            doc = rd.read_json(path)
+        except DamagedFile:
+            continue
+        if reward_profile.is_profile(doc):
+            return dict(doc)
     return None
 
 

@@ -156,7 +156,9 @@ def infer_rewards(
     fitness is flat. `"time"`: as above, t/L. `"features"`: only what the reward model
     can see (`Featurizer(task)`): the satisfying ramp's second half is the distance moved
     in the model's features so far over the whole distance, each feature in units of its
-    spread over all the episodes' states (t/L when they never move), and a violating
+    spread over all the episodes' states (t/L when they never move), and so is the
+    fitness half where the fitness is flat (an episode that satisfies its specs from the
+    first sample), and a violating
     episode whose fitness never fell gets 0 at every state: there is no sample where its
     violation happens. Why: Pick-and-Place's features are d = ‖cube − target‖ alone,
     which stays at its starting value until the gripper carries the cube. With `"time"`
@@ -282,6 +284,10 @@ def _feature_clocks(task: Task, inputs: Sequence[np.ndarray]) -> list[np.ndarray
 
     feat = Featurizer(task)
     F = [np.asarray(feat(x), dtype=np.float64).reshape(len(x), -1) for x in inputs]
+    for i, f in enumerate(F):
+        if not np.all(np.isfinite(f)):
+            bad = int(np.argwhere(~np.isfinite(f))[0, 0])
+            raise ValueError(f"episode {i}: the reward model's features are not finite at sample {bad}")
     spread = np.concatenate(F).std(axis=0)
     spread[~(spread > 0)] = 1.0
     out = []
@@ -310,19 +316,23 @@ def _progress(p: np.ndarray, clock: np.ndarray | None = None) -> np.ndarray:
     T = len(p)
     if T == 1:
         return np.ones(1)
-    return 0.5 * (_ramp(p) + (_time(T) if clock is None else clock))
+    if clock is None:
+        return 0.5 * (_ramp(p) + _time(T))
+    return 0.5 * (_ramp(p, flat=clock) + clock)
 
 
-def _ramp(p: np.ndarray, flat_zero: bool = False) -> np.ndarray:
+def _ramp(p: np.ndarray, flat_zero: bool = False, flat: np.ndarray | None = None) -> np.ndarray:
     """(p̂_t − p̂_0)/(p̂_L − p̂_0) for p̂ = cummax(p): 0 → 1, monotone. When p̂ is flat:
-    t/L, or 0 throughout with `flat_zero`."""
+    0 throughout with `flat_zero`, else `flat` (the feature clock), else t/L."""
     T = len(p)
     if T == 1:  # the one sample is where the episode ends, whatever happened
         return np.ones(1)
     ph = np.maximum.accumulate(p)
     span = ph[-1] - ph[0]
     if span <= 1e-12 * max(1.0, abs(ph[-1])):
-        return np.zeros(T) if flat_zero else _time(T)
+        if flat_zero:
+            return np.zeros(T)
+        return _time(T) if flat is None else np.asarray(flat, dtype=np.float64)
     return np.asarray((ph - ph[0]) / span)
 
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["feature_names", "profile", "plot"]
+__all__ = ["feature_names", "is_profile", "plot", "profile", "satisfied_rows"]
 
 GRID = 65  # points along each feature
 MAX_STATES = 1500  # states drawn in the scatter (a Door pool has ~5 000)
@@ -85,6 +85,20 @@ def profile(model: Any, feat: Any, data: Any, satisfied_rows: np.ndarray, cycle:
             "satisfied": sat[keep].tolist(),
         },
     }
+
+
+def is_profile(doc: Any) -> bool:
+    """Whether `doc` (read back from a `reward_profile.json`) has the shape `plot` needs."""
+    try:
+        panels, st = doc["panels"], doc["states"]
+        n = len(st["target"])
+        rows = np.asarray(st["features"], dtype=np.float64).reshape(n, -1)
+        ok = len(st["satisfied"]) == n and isinstance(doc["cycle"], int)
+        for p in panels:
+            ok = ok and len(p["grid"]) == len(p["reward"]) and isinstance(p["feature"], str)
+        return bool(ok and (n == 0 or rows.shape[1] >= len(panels)))
+    except (KeyError, TypeError, ValueError):
+        return False
 
 
 def satisfied_rows(data: Any) -> np.ndarray:
