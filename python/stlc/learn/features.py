@@ -43,6 +43,19 @@ class Featurizer:
         self.mode = "signals" if mode == "signals" and readable else "inputs"
         self.signals = [s.name for s in task.signals]
 
+    def column_names(self) -> list[str]:
+        """One name per feature column, in order: `d`, `to_handle[0]`, … (the signals) or
+        `achieved_goal[0]`, … (the raw inputs)."""
+        if self.mode == "signals":
+            shapes = [(s.name, field_shape(str(s.type))) for s in self.task.signals]
+        else:
+            shapes = [(n, self.slices[n][1]) for n in self.inputs]
+        names: list[str] = []
+        for name, shape in shapes:
+            size = int(np.prod(shape, dtype=np.int64))
+            names += [name] if shape == () else [f"{name}[{i}]" for i in range(size)]
+        return names
+
     def __call__(self, x: Any) -> np.ndarray:
         X = np.asarray(x, dtype=np.float64)
         single = X.ndim == 1

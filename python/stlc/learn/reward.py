@@ -213,7 +213,7 @@ def infer_rewards(
     r_tau = R @ w
     ranks = [int(np.sum(r_tau > r + _TIE)) for r in r_tau]
 
-    mode = str(getattr(task.reward, "progress", "time") if progress is None else progress)
+    mode = str(task.reward.progress if progress is None else progress)
     if mode not in ("time", "features"):
         raise ValueError(f"progress must be 'time' or 'features', got {mode!r}")
     clocks = _feature_clocks(task, inputs) if mode == "features" else None
@@ -230,7 +230,9 @@ def infer_rewards(
             y = _progress(p, None if clocks is None else clocks[i]) * (factor * float(r_tau[i]))
         elif violations == "descent":
             factor = (ranks[i] + 1) / m
-            y = -_ramp(-p, flat_zero=clocks is not None) * (factor * abs(float(r_tau[i])))
+            # progress = features: no sample lost ground, so none takes the violation.
+            flat = None if clocks is None else np.zeros(len(p))
+            y = -_ramp(-p, flat) * (factor * abs(float(r_tau[i])))
         elif violations == "spec":
             factor = (ranks[i] + 1) / m
             y = -factor * np.abs(p)
@@ -318,20 +320,18 @@ def _progress(p: np.ndarray, clock: np.ndarray | None = None) -> np.ndarray:
         return np.ones(1)
     if clock is None:
         return 0.5 * (_ramp(p) + _time(T))
-    return 0.5 * (_ramp(p, flat=clock) + clock)
+    return 0.5 * (_ramp(p, clock) + clock)
 
 
-def _ramp(p: np.ndarray, flat_zero: bool = False, flat: np.ndarray | None = None) -> np.ndarray:
+def _ramp(p: np.ndarray, flat: np.ndarray | None = None) -> np.ndarray:
     """(p̂_t − p̂_0)/(p̂_L − p̂_0) for p̂ = cummax(p): 0 → 1, monotone. When p̂ is flat:
-    0 throughout with `flat_zero`, else `flat` (the feature clock), else t/L."""
+    `flat` (progress = features: the feature clock, or 0 for a violator), else t/L."""
     T = len(p)
     if T == 1:  # the one sample is where the episode ends, whatever happened
         return np.ones(1)
     ph = np.maximum.accumulate(p)
     span = ph[-1] - ph[0]
     if span <= 1e-12 * max(1.0, abs(ph[-1])):
-        if flat_zero:
-            return np.zeros(T)
         return _time(T) if flat is None else np.asarray(flat, dtype=np.float64)
     return np.asarray((ph - ph[0]) / span)
 

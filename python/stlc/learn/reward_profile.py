@@ -20,28 +20,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["feature_names", "is_profile", "plot", "profile", "satisfied_rows"]
+__all__ = ["is_profile", "plot", "profile", "satisfied_rows"]
 
 GRID = 65  # points along each feature
 MAX_STATES = 1500  # states drawn in the scatter (a Door pool has ~5 000)
 MAX_PANELS = 8  # raw-input models can have dozens of features; the first eight are drawn
-
-
-def feature_names(feat: Any) -> list[str]:
-    """One name per model feature column: the signals (`d`, `v[0]`, …) or the raw inputs."""
-    if feat.mode == "signals":
-        widths = [(s.name, _width(s.type)) for s in feat.task.signals]
-    else:
-        widths = [(n, feat.slices[n][0].stop - feat.slices[n][0].start) for n in feat.inputs]
-    names: list[str] = []
-    for name, w in widths:
-        names += [name] if w == 1 else [f"{name}[{i}]" for i in range(w)]
-    return names
-
-
-def _width(kind: Any) -> int:
-    text = str(kind)
-    return int(text[3:]) if text.startswith("vec") and text[3:].isdigit() else 1
 
 
 def profile(model: Any, feat: Any, data: Any, satisfied_rows: np.ndarray, cycle: int) -> dict[str, Any]:
@@ -53,9 +36,7 @@ def profile(model: Any, feat: Any, data: Any, satisfied_rows: np.ndarray, cycle:
     F = np.asarray(feat(data.X[states]), dtype=np.float64)
     y = np.asarray(data.y[states], dtype=np.float64)
     sat = np.asarray(satisfied_rows, dtype=bool)[states]
-    names = feature_names(feat)
-    if F.ndim != 2 or F.shape[1] != len(names):
-        names = [f"feature[{j}]" for j in range(F.shape[1])]
+    names = feat.column_names()
     base = np.median(F, axis=0)
     panels = []
     for j in range(min(F.shape[1], MAX_PANELS)):
