@@ -369,6 +369,35 @@ def test_gp_fits_predicts_and_round_trips(tmp_path: Path) -> None:
         loaded.predict(np.zeros(6))
 
 
+def test_gp_stops_when_the_loss_stops_falling(tmp_path: Path) -> None:
+    X, y = toy_data(300, seed=1)
+    y = y + np.random.default_rng(7).normal(0.0, 0.3, len(y))  # noise the GP can settle on
+    every = GPReward(1.0, iterations=300, tol=0.0, seed=2)
+    full = every.fit(X, y)
+    assert full["iterations"] == 300 and len(full["losses"]) == 301
+    early = GPReward(1.0, iterations=300, seed=2)  # the default tolerance
+    info = early.fit(X, y)
+    n = info["iterations"]
+    assert 10 < n < 300
+    # It stopped at the first step where ten steps had gained less than `tol`, and the
+    # steps it took are the full run's own.
+    losses = full["losses"]  # the loss before step k is losses[k - 1]
+    best = [min(losses[:k]) for k in range(1, 302)]  # best[k - 1]: of the first k
+    assert n == next(k for k in range(21, 301) if best[k - 21] - min(losses[k - 20 : k]) < early.tol)
+    np.testing.assert_allclose(info["losses"][:n], losses[:n], rtol=1e-9)
+    assert info["loss"] - full["loss"] < 10 * early.tol
+    Xt, _ = toy_data(100, seed=5)
+    assert float(np.abs(early.predict(Xt) - every.predict(Xt)).max()) < 0.05
+    early.save(tmp_path / "gp.npz")
+    loaded = GPReward.load(tmp_path / "gp.npz")
+    assert isinstance(loaded, GPReward) and loaded.tol == early.tol
+    meta, arrays = early._arrays()
+    del meta["tol"]  # a model saved before early stopping existed ran every step
+    assert GPReward._from_arrays(meta, arrays).tol == 0.0
+    with pytest.raises(ValueError, match="tol must be >= 0"):
+        GPReward(tol=-1.0)
+
+
 def test_make_reward_model() -> None:
     m = make_reward_model(REACH, seed=4)
     assert isinstance(m, MLPReward) and m.hidden == (200, 200) and m.range == 1.0 and m.seed == 4

@@ -84,3 +84,25 @@ fn errors_come_with_codes_spans_and_help() {
         .any(|h| h.contains("hinge_qpos")));
     assert_eq!(out.diagnostics[0].severity, Severity::Error);
 }
+
+#[test]
+fn a_signal_only_the_reward_model_reads_is_not_unused() {
+    // `features = signals` (the default) with inputs that hold ee_pos: the model reads g.
+    let src =
+        std::fs::read_to_string("fixtures/diagnostics/77_reward_reads_inputs_not_signals.task")
+            .unwrap()
+            .replace(", features = inputs", "");
+    let out = stlc_compiler::check_source(&src, None);
+    assert!(out.diagnostics.is_empty(), "{:?}", out.diagnostics);
+    assert!(out.task.is_some());
+    // Without ee_pos among the inputs the model falls back to the raw inputs: unused again.
+    let fallback = src.replace(", obs.ee_pos]", "]");
+    let out = stlc_compiler::check_source(&fallback, None);
+    let codes: Vec<_> = out.diagnostics.iter().map(|d| d.code).collect();
+    assert_eq!(
+        codes,
+        [stlc_compiler::Code::UnusedSignal],
+        "{:?}",
+        out.diagnostics
+    );
+}

@@ -397,9 +397,20 @@ impl<'a> TaskChecker<'a> {
             );
         }
 
-        // Unused signals.
+        // Unused signals. With `features = signals` the reward model reads every signal
+        // (when its inputs hold the fields they read), so a signal no spec mentions can
+        // still be a reward feature: not worth a warning then.
+        let reward_reads_signals = match (&env, reward.as_ref().and_then(|r| r.as_ref())) {
+            (Some(env), Some(r)) => {
+                r.features == hir::RewardFeatures::Signals
+                    && crate::bindings::fields_read_by(&signals, &env.schema)
+                        .iter()
+                        .all(|f| r.inputs.contains(f))
+            }
+            _ => false,
+        };
         for (i, s) in decls.signals.iter().enumerate() {
-            if !used[i] && declared_tys[i].is_some() && !incomplete {
+            if !used[i] && declared_tys[i].is_some() && !incomplete && !reward_reads_signals {
                 self.sink.push(
                     Diagnostic::error(
                         Code::UnusedSignal,
@@ -407,7 +418,10 @@ impl<'a> TaskChecker<'a> {
                         format!("signal `{}` is never used", s.name.name),
                     )
                     .with_label("declared here")
-                    .with_hint("use it in a spec, or remove it"),
+                    .with_hint(
+                        "use it in a spec, or remove it (the reward model reads the signals \
+                         only with `features = signals` and inputs that hold what they read)",
+                    ),
                 );
             }
         }

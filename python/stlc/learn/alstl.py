@@ -319,10 +319,13 @@ def _run(
         profile: dict[str, Any] | None = None
         fit: dict[str, Any] = {}
         points = relabelled = 0
+        fit_s = 0.0
         if learns_reward:
             data = infer_rewards(task, pool, weights, rng=np.random.default_rng(seed + c), density=False)
             model_r = make_reward_model(task, seed=seed + c)
+            t_fit = time.time()
             fit = model_r.fit(feat(data.X), data.y)
+            fit_s = time.time() - t_fit
             points = len(data.y)
             profile = reward_profile.profile(model_r, feat, data, reward_profile.satisfied_rows(data), c)
             training.set_reward_model(venv, holder, model_r, feat, settings.offset)
@@ -379,6 +382,8 @@ def _run(
             "converged": converged,
             "reward_loss": float(fit.get("loss", float("nan"))),
             "reward_points": int(points),
+            # The refit's own cost (a GP's grows as M³), and its optimiser steps.
+            "reward_fit_s": round(fit_s, 2),
             "relabelled": relabelled,
             "reward_features": feat.mode,
             "reward_form": settings.form,

@@ -31,6 +31,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_GP_POINTS",
+    "DEFAULT_GP_TOL",
     "EpisodeTargets",
     "GPReward",
     "MLPReward",
@@ -43,6 +44,19 @@ __all__ = [
 
 FORMAT = "stlc-reward-model/1"
 DEFAULT_GP_POINTS = 2000
+DEFAULT_GP_TOL = 1e-4
+GP_PATIENCE = 20  # steps over which the loss must fall by `tol`
+
+
+def _stalled(losses: Sequence[float], tol: float) -> bool:
+    """Whether the best loss of the last `GP_PATIENCE` steps is less than `tol` below the
+    best one before them. Best against best, not last against last: Adam overshoots and
+    climbs back, and a window that ends on an overshoot is not a converged fit."""
+    if len(losses) <= GP_PATIENCE:
+        return False
+    return min(losses[:-GP_PATIENCE]) - min(losses[-GP_PATIENCE:]) < tol
+
+
 # Fitness values closer than this are ties (identical demonstrations must get the same
 # reward whatever their order in the list).
 _TIE = 1e-12
@@ -645,7 +659,12 @@ class GPReward(RewardModel):
     computed in Rust from the learned hyperparameters (α solved once after training, in
     numpy), clamped to ±range.
 
-    `iterations` Adam steps at `lr`: the default 0.1 is the usual GP step size;
+    At most `iterations` Adam steps at `lr`, fewer when the loss has stopped falling: the fit
+    ends once twenty steps have lowered the best negative marginal log-likelihood per point
+    by less than `tol` (0 runs them all). Each step factorises the M×M kernel matrix, so on
+    2000 rows the 200 steps took 231 s on one core of this project's CPU machine, while the
+    last 150 of them moved the loss by 2·10⁻⁴ and the posterior mean by at most 0.03
+    (Pick-and-Place, range ±3; docs/algorithm.md). The default 0.1 is the usual GP step size;
     `make_reward_model` does not pass the task's `reward.lr` (sized for the MLP, 1e-3 would
     leave the hyperparameters where they started).
     """
@@ -659,12 +678,16 @@ class GPReward(RewardModel):
         iterations: int = 200,
         lr: float = 0.1,
         max_points: int = DEFAULT_GP_POINTS,
+        tol: float = DEFAULT_GP_TOL,
         seed: int = 0,
     ) -> None:
         if not range > 0:
             raise ValueError(f"range must be > 0, got {range}")
         if max_points < 1:
             raise ValueError(f"max_points must be >= 1, got {max_points}")
+        if not tol >= 0:
+            raise ValueError(f"tol must be >= 0, got {tol}")
+        self.tol = float(tol)
         self.range = float(range)
         self.iterations, self.lr, self.max_points, self.seed = (
             int(iterations),
@@ -687,7 +710,8 @@ class GPReward(RewardModel):
 
     def fit(self, X: np.ndarray, y: np.ndarray) -> dict[str, Any]:
         """Returns `loss` (the final negative marginal log-likelihood per point),
-        `initial_loss`, `points` (used), `total_points`, and the learned `lengthscale`,
+        `initial_loss`, `losses` (before each step, then the final one), `iterations` (the
+        steps taken), `points` (used), `total_points`, and the learned `lengthscale`,
         `outputscale`, `noise`."""
         import warnings
 
@@ -735,6 +759,8 @@ class GPReward(RewardModel):
                     loss.backward()
                     opt.step()
                     losses.append(loss.item())
+                    if self.tol > 0 and _stalled(losses, self.tol):
+                        break
                 with torch.no_grad():
                     losses.append(float(-mll(model(Xt), yt)))
         self.lengthscale = model.covar_module.base_kernel.lengthscale.detach().numpy().reshape(-1).copy()
@@ -747,6 +773,8 @@ class GPReward(RewardModel):
         return {
             "loss": losses[-1],
             "initial_loss": losses[0],
+            "losses": losses,
+            "iterations": len(losses) - 1,
             "points": len(X),
             "total_points": total,
             "lengthscale": self.lengthscale.tolist(),
@@ -825,6 +853,7 @@ class GPReward(RewardModel):
             "iterations": self.iterations,
             "lr": self.lr,
             "max_points": self.max_points,
+            "tol": self.tol,
             "seed": self.seed,
             "y_scale": self.y_scale,
             "outputscale": self.outputscale,
@@ -847,6 +876,8 @@ class GPReward(RewardModel):
             iterations=meta["iterations"],
             lr=meta["lr"],
             max_points=meta["max_points"],
+            # Models saved before early stopping ran every step.
+            tol=meta.get("tol", 0.0),
             seed=meta["seed"],
         )
         m.y_scale, m.outputscale = float(meta["y_scale"]), float(meta["outputscale"])
