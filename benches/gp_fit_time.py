@@ -57,7 +57,7 @@ def main() -> None:
             ref, ref_s = p, dt
         d = p - ref
         print(
-            f"{label:24s} steps {info['iterations']:4d}  {dt:7.1f} s  ({ref_s / dt:4.1f}x)  "
+            f"{label:24s} steps {info['steps']:4d}  {dt:7.1f} s  ({ref_s / dt:4.1f}x)  "
             f"loss {info['loss']:.5f}  "
             f"vs every step: rms {np.sqrt(np.mean(d**2)):.4f}, max {np.abs(d).max():.3f}",
             flush=True,

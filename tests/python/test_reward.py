@@ -374,10 +374,10 @@ def test_gp_stops_when_the_loss_stops_falling(tmp_path: Path) -> None:
     y = y + np.random.default_rng(7).normal(0.0, 0.3, len(y))  # noise the GP can settle on
     every = GPReward(1.0, iterations=300, tol=0.0, seed=2)
     full = every.fit(X, y)
-    assert full["iterations"] == 300 and len(full["losses"]) == 301
+    assert full["steps"] == 300 and len(full["losses"]) == 301
     early = GPReward(1.0, iterations=300, seed=2)  # the default tolerance
     info = early.fit(X, y)
-    n = info["iterations"]
+    n = info["steps"]
     assert 10 < n < 300
     # It stopped at the first step where ten steps had gained less than `tol`, and the
     # steps it took are the full run's own.

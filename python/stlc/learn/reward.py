@@ -663,10 +663,11 @@ class GPReward(RewardModel):
     ends once twenty steps have lowered the best negative marginal log-likelihood per point
     by less than `tol` (0 runs them all). Each step factorises the M×M kernel matrix, so on
     2000 rows the 200 steps took 231 s on one core of this project's CPU machine, while the
-    last 150 of them moved the loss by 2·10⁻⁴ and the posterior mean by at most 0.03
-    (Pick-and-Place, range ±3; docs/algorithm.md). The default 0.1 is the usual GP step size;
-    `make_reward_model` does not pass the task's `reward.lr` (sized for the MLP, 1e-3 would
-    leave the hyperparameters where they started).
+    last 150 of them moved the loss by 2·10⁻⁴; the fit that stops (at step 68) has a
+    posterior mean within 0.02 of theirs (Pick-and-Place, range ±3; docs/algorithm.md).
+    The default `lr` 0.1 is the usual GP step size; `make_reward_model` does not pass the
+    task's `reward.lr` (sized for the MLP, 1e-3 would leave the hyperparameters where they
+    started).
     """
 
     kind = "gp"
@@ -710,8 +711,8 @@ class GPReward(RewardModel):
 
     def fit(self, X: np.ndarray, y: np.ndarray) -> dict[str, Any]:
         """Returns `loss` (the final negative marginal log-likelihood per point),
-        `initial_loss`, `losses` (before each step, then the final one), `iterations` (the
-        steps taken), `points` (used), `total_points`, and the learned `lengthscale`,
+        `initial_loss`, `losses` (before each step, then the final one), `steps` (the Adam
+        steps taken, at most `iterations`), `points` (used), `total_points`, and the learned `lengthscale`,
         `outputscale`, `noise`."""
         import warnings
 
@@ -774,7 +775,7 @@ class GPReward(RewardModel):
             "loss": losses[-1],
             "initial_loss": losses[0],
             "losses": losses,
-            "iterations": len(losses) - 1,
+            "steps": len(losses) - 1,
             "points": len(X),
             "total_points": total,
             "lengthscale": self.lengthscale.tolist(),
