@@ -59,7 +59,9 @@ fn many_warnings(dir: &Path, n: usize) -> PathBuf {
     for i in 0..n {
         src.push_str(&format!("  signal s{i}: scalar = obs.goal_dist\n"));
     }
-    src.push_str("  spec reach = eventually (g < 0.5)\n  demos { source = scripted }\n  reward { model = mlp[8] }\n  learn { algo = a2c, timesteps = 1000 }\n}\n");
+    // `features = inputs`: a model that reads the signals would make each one a reward
+    // feature, and none would be unused.
+    src.push_str("  spec reach = eventually (g < 0.5)\n  demos { source = scripted }\n  reward { model = mlp[8], features = inputs }\n  learn { algo = a2c, timesteps = 1000 }\n}\n");
     let path = dir.join("big.task");
     std::fs::write(&path, src).unwrap();
     path

@@ -1017,13 +1017,14 @@ fn pathological_documents_get_answers() {
 fn diagnostics_are_capped_errors_first_with_a_note_on_the_rest() {
     use stlc_lsp::server::Options;
     // 1 200 unused signals (warnings) above 30 unknown keys (errors): before the cap,
-    // every one of them was published on every change.
+    // every one of them was published on every change. (`features = inputs`, or the
+    // reward model would read every signal and none would be unused.)
     let mut text = String::from("task t {\n  env robosuite \"Door\"\n");
     for i in 0..1200 {
         text.push_str(&format!("  signal s{i}: scalar = obs.hinge_qpos\n"));
     }
     text.push_str("  spec p = s0 < 1\n  demos { source = expert, count = 5 }\n");
-    text.push_str("  reward { model = mlp[200, 200], range = 1.0 }\n");
+    text.push_str("  reward { model = mlp[200, 200], range = 1.0, features = inputs }\n");
     text.push_str("  learn { algo = sac, timesteps = 1000");
     for i in 0..30 {
         text.push_str(&format!(",\n    gama{i} = 0.9"));
