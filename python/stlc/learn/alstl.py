@@ -382,7 +382,7 @@ def _run(
             "converged": converged,
             "reward_loss": float(fit.get("loss", float("nan"))),
             "reward_points": int(points),
-            # The refit's own cost (a GP's grows as M³), and its optimiser steps.
+            # The refit's own cost: a GP's grows as M³ with its rows.
             "reward_fit_s": round(fit_s, 2),
             "relabelled": relabelled,
             "reward_features": feat.mode,
