@@ -165,6 +165,8 @@ codes! {
         "The spec uses no signal, so its robustness is the same for every trajectory and it cannot rank demonstrations.";
     NonDeterministic = "W0003", Warning, "stochastic environment",
         "The paper's FrozenLake experiments use the deterministic lake (`is_slippery = false`).";
+    RewardReadsInputs = "W0004", Warning, "the reward model cannot read the signals",
+        "With `features = signals` (the default) the reward model reads the task's signals, computed from the observations in `reward.inputs`. When a signal reads an observation that `reward.inputs` lacks, the signals cannot be computed from what the model is given, so it reads the raw inputs instead, and the signals' own scale and invariances (the same function of the state for every goal) are lost. Add the missing observations to `reward.inputs`, or write `features = inputs` to say that the raw inputs are meant.";
 }
 
 #[cfg(test)]

@@ -272,6 +272,35 @@ impl RewardProgress {
     }
 }
 
+/// When a cycle fits a new reward model (`reward.refit`; docs/algorithm.md, "When the
+/// reward is refitted").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RewardRefit {
+    /// Only when the data it is fitted on changed: the pool of frontier and demonstrations,
+    /// or the spec weights. A refit on the same pool only redraws the Gaussian samples, so
+    /// it would give the policy a new reward that says nothing new.
+    Changed,
+    /// Every cycle, as Algorithm 1 is written.
+    EveryCycle,
+}
+
+impl RewardRefit {
+    pub fn name(self) -> &'static str {
+        match self {
+            RewardRefit::Changed => "changed",
+            RewardRefit::EveryCycle => "every_cycle",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<RewardRefit> {
+        match s {
+            "changed" => Some(RewardRefit::Changed),
+            "every_cycle" => Some(RewardRefit::EveryCycle),
+            _ => None,
+        }
+    }
+}
+
 /// The environment's own reward, for the baseline that learns from it
 /// (`reward.source = env_dense` / `env_sparse`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -324,8 +353,11 @@ pub struct RewardConfig {
     pub epochs: u32,
     pub lr: f64,
     pub form: RewardForm,
+    /// What the model reads, resolved: `Signals` only when the inputs hold every
+    /// observation the signals read (W0004 otherwise).
     pub features: RewardFeatures,
     pub progress: RewardProgress,
+    pub refit: RewardRefit,
     pub source: RewardSource,
 }
 

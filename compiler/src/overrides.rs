@@ -438,9 +438,15 @@ mod tests {
             "reward.form=offset",
             "reward.features=inputs",
             "reward.progress=features",
+            "reward.refit=every_cycle",
         ])
         .task
         .expect("checks");
+        assert_eq!(task.reward.refit, crate::hir::RewardRefit::EveryCycle);
+        assert_eq!(
+            check(&[]).task.expect("checks").reward.refit,
+            crate::hir::RewardRefit::Changed
+        );
         assert_eq!(task.reward.form, crate::hir::RewardForm::Offset);
         assert_eq!(task.reward.features, crate::hir::RewardFeatures::Inputs);
         assert_eq!(task.reward.progress, crate::hir::RewardProgress::Features);

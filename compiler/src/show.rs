@@ -305,10 +305,11 @@ pub fn text(task: &Task) -> String {
     );
     let _ = writeln!(
         o,
-        "    form {}, features {}, progress {}",
+        "    form {}, features {}, progress {}, refit {}",
         r.form.name(),
         r.features.name(),
-        r.progress.name()
+        r.progress.name(),
+        r.refit.name()
     );
     // Said only when it is not AL-STL's own reward, so that a baseline cannot pass for it.
     match r.source {
@@ -471,6 +472,7 @@ pub fn json(task: &Task) -> serde_json::Value {
             "form": task.reward.form.name(),
             "features": task.reward.features.name(),
             "progress": task.reward.progress.name(),
+            "refit": task.reward.refit.name(),
             "source": source_json_reward(task.reward.source),
         },
         "learn": learn_json(task),

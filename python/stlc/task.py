@@ -164,6 +164,8 @@ class RewardConfig:
     features: str
     # What advances an inferred reward where fitness is flat: "time" or "features".
     progress: str = "time"
+    # When a cycle fits a new reward model: "changed" (only when its data changed) or "every_cycle".
+    refit: str = "changed"
     # The reward the policy is trained on (AL-STL's learned one unless a baseline says so).
     source: RewardSource = RewardSource("learned")
 
@@ -465,8 +467,9 @@ class Task:
             r["lr"],
             r["form"],
             r["features"],
-            r["progress"],
-            _setting(RewardSource, r["source"]),
+            progress=r["progress"],
+            refit=r["refit"],
+            source=_setting(RewardSource, r["source"]),
         )
         lr = dict(d["learn"])
         lr["net"] = tuple(lr["net"])

@@ -126,6 +126,56 @@ def test_an_optimal_frontier_gives_uniform_weights(task: str) -> None:
     np.testing.assert_allclose(spec_graph(t, sc)["spec_weights"], np.full(3, 1 / 3), atol=1e-9)
 
 
+def _npz(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
+def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+    return a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def test_a_cycle_keeps_the_reward_model_while_its_data_stay_the_same(tmp_path: Path) -> None:
+    """`reward.refit = changed`: a cycle fits a new model exactly when the pool (frontier
+    and demonstrations) or the weights changed; otherwise it keeps the last one, byte for
+    for value, also across a resume. `every_cycle` fits in every cycle. 200 A2C steps a
+    cycle do not beat the demonstrations, so a `merge(mean)` frontier stays as it was."""
+    lake = str(TASKS / "frozenlake4x4.task")
+    short = [
+        *("--set", "learn.timesteps=600", "--set", "learn.cycles=3", "--set", "learn.curve_every=0"),
+        *("--set", "learn.frontier=merge(mean)"),
+    ]
+    out = tmp_path / "changed"
+    stlc_run(lake, *short, out=out)
+    rows = metrics(out)
+    refit = [r["reward_refit"] == "True" for r in rows]
+    pools = [r["reward_pool"] for r in rows]
+    assert refit[0]
+    assert refit[1:] == [a != b for a, b in zip(pools, pools[1:])]
+    assert not all(refit), "the frontier changed in every cycle: the test needs fewer steps"
+    models = [_npz(out / "cycles" / f"cycle_{c:03d}" / "reward_model.npz") for c in (1, 2, 3)]
+    for c in (1, 2):
+        assert _same(models[c], models[c - 1]) == (not refit[c]), c
+        if not refit[c]:
+            assert float(rows[c]["reward_fit_s"]) == 0.0
+            assert rows[c]["reward_loss"] == rows[c - 1]["reward_loss"]
+
+    # Resumed for a fourth cycle: the digest of cycle 3 is read back from its checkpoint.
+    stlc_run("--resume", str(out), "--set", "learn.cycles=4", "--set", "learn.timesteps=800", out=out)
+    rows = metrics(out)
+    assert len(rows) == 4
+    kept = rows[3]["reward_pool"] == rows[2]["reward_pool"]
+    assert (rows[3]["reward_refit"] == "True") == (not kept)
+    assert _same(_npz(out / "cycles" / "cycle_004" / "reward_model.npz"), models[2]) == kept
+
+    every = tmp_path / "every_cycle"
+    stlc_run(lake, *short, "--set", "reward.refit=every_cycle", out=every)
+    rows = metrics(every)
+    assert [r["reward_refit"] for r in rows] == ["True"] * 3
+    assert len({r["reward_pool"] for r in rows}) == 1  # refitted on the same data
+    assert float(rows[1]["reward_fit_s"]) > 0
+
+
 def test_panda_reach_from_five_demos(tmp_path: Path) -> None:
     out = tmp_path / "reach"
     stlc_run(str(TASKS / "panda_reach.task"), "--set", "learn.timesteps=10000", out=out)

@@ -95,14 +95,61 @@ fn a_signal_only_the_reward_model_reads_is_not_unused() {
     let out = stlc_compiler::check_source(&src, None);
     assert!(out.diagnostics.is_empty(), "{:?}", out.diagnostics);
     assert!(out.task.is_some());
-    // Without ee_pos among the inputs the model falls back to the raw inputs: unused again.
+    // Without ee_pos among the inputs the model reads the raw inputs: g is unused again,
+    // and W0004 says that the signals cannot be computed, at the inputs it names.
     let fallback = src.replace(", obs.ee_pos]", "]");
     let out = stlc_compiler::check_source(&fallback, None);
     let codes: Vec<_> = out.diagnostics.iter().map(|d| d.code).collect();
     assert_eq!(
         codes,
-        [stlc_compiler::Code::UnusedSignal],
+        [
+            stlc_compiler::Code::UnusedSignal,
+            stlc_compiler::Code::RewardReadsInputs
+        ],
         "{:?}",
         out.diagnostics
+    );
+    let w = &out.diagnostics[1];
+    assert!(w.message.contains("`obs.ee_pos`"), "{}", w.message);
+    assert!(fallback[w.span.start as usize..w.span.end as usize].starts_with("[obs.achieved_goal"));
+    let task = out.task.expect("a warning does not stop the task");
+    assert_eq!(
+        task.reward.features,
+        stlc_compiler::hir::RewardFeatures::Inputs
+    );
+}
+
+#[test]
+fn the_reward_models_features_are_resolved_once() {
+    // Asked for `inputs`: no warning, whatever the signals read. Asked (or left) at
+    // `signals` with inputs that hold everything: the model reads the signals.
+    let src =
+        std::fs::read_to_string("fixtures/diagnostics/77_reward_reads_inputs_not_signals.task")
+            .unwrap();
+    let out = stlc_compiler::check_source(&src.replace(", obs.ee_pos]", "]"), None);
+    assert!(out
+        .diagnostics
+        .iter()
+        .all(|d| d.code != stlc_compiler::Code::RewardReadsInputs));
+    let signals = src.replace("features = inputs", "features = signals");
+    let out = stlc_compiler::check_source(&signals, None);
+    assert!(out.diagnostics.is_empty(), "{:?}", out.diagnostics);
+    let task = out.task.expect("checks");
+    assert_eq!(
+        task.reward.features,
+        stlc_compiler::hir::RewardFeatures::Signals
+    );
+    // Written `features = signals` without ee_pos: the caret is on that value.
+    let out = stlc_compiler::check_source(&signals.replace(", obs.ee_pos]", "]"), None);
+    let w = out
+        .diagnostics
+        .iter()
+        .find(|d| d.code == stlc_compiler::Code::RewardReadsInputs)
+        .expect("W0004");
+    let text = signals.replace(", obs.ee_pos]", "]");
+    assert!(
+        &text[w.span.start as usize..w.span.end as usize] == "signals",
+        "{}",
+        &text[w.span.start as usize..w.span.end as usize]
     );
 }

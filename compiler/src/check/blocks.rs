@@ -13,7 +13,7 @@ use crate::envs::{ActionSpace, EnvSchema};
 use crate::hir::{
     Algo, Backend, DemoBuffer, DemoSource, DemosConfig, Device, EnvReward, FinalPolicy,
     FrontierUpdate, LearnConfig, Normalization, RewardConfig, RewardFeatures, RewardForm,
-    RewardModel, RewardProgress, RewardSource, Signal, Statistic,
+    RewardModel, RewardProgress, RewardRefit, RewardSource, Signal, Statistic,
 };
 use crate::suggest;
 
@@ -201,7 +201,6 @@ impl BlockChecker<'_> {
             "the `reward` block",
             self.sink,
         );
-        let get = Get(&s);
         let model = match s.get("model").map(|x| &x.value) {
             Some(Const::Sym(w)) if w == "gp" => RewardModel::Gp,
             Some(Const::Index(_, sizes)) => RewardModel::Mlp(
@@ -255,6 +254,8 @@ impl BlockChecker<'_> {
             }
             _ => self.default_inputs(),
         };
+        let features = self.reward_features(b, &s, &inputs);
+        let get = Get(&s);
         Some(RewardConfig {
             model,
             range: get.num("range", 1.0),
@@ -267,14 +268,15 @@ impl BlockChecker<'_> {
                 .word("form")
                 .and_then(RewardForm::parse)
                 .unwrap_or(RewardForm::State),
-            features: get
-                .word("features")
-                .and_then(RewardFeatures::parse)
-                .unwrap_or(RewardFeatures::Signals),
+            features,
             progress: get
                 .word("progress")
                 .and_then(RewardProgress::parse)
                 .unwrap_or(RewardProgress::Time),
+            refit: get
+                .word("refit")
+                .and_then(RewardRefit::parse)
+                .unwrap_or(RewardRefit::Changed),
             source: match s.get("source").map(|x| &x.value) {
                 Some(Const::Sym(w)) if w == "constant" => RewardSource::Constant,
                 Some(Const::Sym(w)) if w == "env_dense" => RewardSource::Env(EnvReward::Dense),
@@ -282,6 +284,64 @@ impl BlockChecker<'_> {
                 _ => RewardSource::Learned,
             },
         })
+    }
+
+    /// What the reward model reads. `features = signals` (the default) needs every
+    /// observation the signals read among the reward inputs; when one is missing the
+    /// model reads the raw inputs, and W0004 says so, so that the runtime never falls
+    /// back on its own. The result is what `stlc.learn` uses as it is.
+    fn reward_features(
+        &mut self,
+        b: &Block,
+        s: &BTreeMap<String, Setting>,
+        inputs: &[String],
+    ) -> RewardFeatures {
+        let asked = Get(s)
+            .word("features")
+            .and_then(RewardFeatures::parse)
+            .unwrap_or(RewardFeatures::Signals);
+        let Some(env) = self.env else { return asked };
+        if asked != RewardFeatures::Signals || inputs.is_empty() {
+            return asked;
+        }
+        let missing: Vec<String> = crate::bindings::fields_read_by(self.signals, env)
+            .into_iter()
+            .filter(|f| !inputs.contains(f))
+            .collect();
+        if missing.is_empty() {
+            return RewardFeatures::Signals;
+        }
+        let (span, label) = match (s.get("features"), s.get("inputs")) {
+            (Some(f), _) => (f.span, "asks for the signals"),
+            (None, Some(i)) => (i.span, "the signals cannot be computed from these"),
+            (None, None) => (
+                b.keyword,
+                "its default inputs lack an observation a signal reads",
+            ),
+        };
+        let list = |sep: &str| {
+            missing
+                .iter()
+                .map(|f| format!("`obs.{f}`"))
+                .collect::<Vec<_>>()
+                .join(sep)
+        };
+        self.sink.push(
+            Diagnostic::error(
+                Code::RewardReadsInputs,
+                span,
+                format!(
+                    "the reward model reads its raw inputs, not the signals: `reward.inputs` has no {}",
+                    list(" or ")
+                ),
+            )
+            .with_label(label)
+            .with_hint(format!(
+                "add {} to `reward.inputs`, or write `features = inputs` if the raw inputs are meant",
+                list(", ")
+            )),
+        );
+        RewardFeatures::Inputs
     }
 
     /// Goal environments: achieved and desired goal. Others: every observation the

@@ -397,18 +397,13 @@ impl<'a> TaskChecker<'a> {
             );
         }
 
-        // Unused signals. With `features = signals` the reward model reads every signal
-        // (when its inputs hold the fields they read), so a signal no spec mentions can
-        // still be a reward feature: not worth a warning then.
-        let reward_reads_signals = match (&env, reward.as_ref().and_then(|r| r.as_ref())) {
-            (Some(env), Some(r)) => {
-                r.features == hir::RewardFeatures::Signals
-                    && crate::bindings::fields_read_by(&signals, &env.schema)
-                        .iter()
-                        .all(|f| r.inputs.contains(f))
-            }
-            _ => false,
-        };
+        // Unused signals. When the reward model reads the signals (`reward.features`,
+        // resolved by the reward block's check), a signal no spec mentions is still a
+        // reward feature: not worth a warning then.
+        let reward_reads_signals = reward
+            .as_ref()
+            .and_then(|r| r.as_ref())
+            .is_some_and(|r| r.features == hir::RewardFeatures::Signals);
         for (i, s) in decls.signals.iter().enumerate() {
             if !used[i] && declared_tys[i].is_some() && !incomplete && !reward_reads_signals {
                 self.sink.push(

@@ -55,6 +55,31 @@ def _fingerprint(ep: Episode) -> bytes:
     return h.digest()
 
 
+def _pool_key(pool: Sequence[Episode], weights: np.ndarray) -> str:
+    """A digest of what a cycle's reward model is fitted on: the pool's episodes, in
+    order, and the spec weights. Equal digests mean equal data up to the random Gaussian
+    samples, so `reward.refit = changed` keeps the model fitted on them."""
+    import hashlib
+
+    h = hashlib.sha1()
+    for ep in pool:
+        h.update(_fingerprint(ep))
+    h.update(np.ascontiguousarray(weights, dtype=np.float64).tobytes())
+    return h.hexdigest()[:16]
+
+
+def _keeps_reward(task: Any, held: Any, metrics: Sequence[Mapping[str, Any]], key: str) -> bool:
+    """Whether this cycle keeps the held reward model instead of fitting a new one: with
+    `reward.refit = changed`, when the last cycle's model was fitted on the same pool and
+    weights. A run resumed from a checkpoint made before the digest was kept refits."""
+    return (
+        task.reward.refit == "changed"
+        and held is not None
+        and bool(metrics)
+        and metrics[-1].get("reward_pool") == key
+    )
+
+
 def _fmt(stats: dict[str, float]) -> str:
     return f"{stats['min']:+.2f}/{stats['mean']:+.2f}/{stats['max']:+.2f}"
 
@@ -242,6 +267,7 @@ def _run(
     training.log_monitors(venv, rd.root, append=ck is not None)
     metrics: list[dict[str, Any]] = []
     frontier: list[Episode]
+    held: Any = None  # the reward model in use: the last one fitted, or the checkpoint's
     t_start = time.time()
     wall_before = 0.0
     converged = False
@@ -251,6 +277,7 @@ def _run(
         if ck.reward_model is not None:
             training.set_reward_model(venv, holder, ck.reward_model, feat, settings.offset)
         metrics, wall_before, converged, done_cycles = ck.metrics, ck.wall_s, ck.converged, ck.cycle
+        held = ck.reward_model
         planned = ck.planned_steps if ck.planned_steps is not None else _planned_before(rd, lc, done_cycles)
     else:
         frontier = list(demos)
@@ -320,16 +347,26 @@ def _run(
         fit: dict[str, Any] = {}
         points = relabelled = 0
         fit_s = 0.0
+        refitted = False
+        key = _pool_key(pool, weights)
         if learns_reward:
             data = infer_rewards(task, pool, weights, rng=np.random.default_rng(seed + c), density=False)
-            model_r = make_reward_model(task, seed=seed + c)
-            t_fit = time.time()
-            fit = model_r.fit(feat(data.X), data.y)
-            fit_s = time.time() - t_fit
             points = len(data.y)
+            if _keeps_reward(task, held, metrics, key):
+                # The same episodes and weights as the held model was fitted on: a refit
+                # would only redraw the Gaussian samples, a new reward with nothing new in
+                # it, which the critic would then chase (`reward.refit = changed`).
+                model_r = held
+                fit = {"loss": metrics[-1]["reward_loss"]}
+            else:
+                model_r = make_reward_model(task, seed=seed + c)
+                t_fit = time.time()
+                fit = model_r.fit(feat(data.X), data.y)
+                fit_s = time.time() - t_fit
+                training.set_reward_model(venv, holder, model_r, feat, settings.offset)
+                relabelled = training.relabel(agent, tape, holder, settings.shaping_gamma)
+                held, refitted = model_r, True
             profile = reward_profile.profile(model_r, feat, data, reward_profile.satisfied_rows(data), c)
-            training.set_reward_model(venv, holder, model_r, feat, settings.offset)
-            relabelled = training.relabel(agent, tape, holder, settings.shaping_gamma)
         if off_policy and lc.demo_buffer == "symmetric":
             side = training.episode_transitions(task, agent, venv, pool)
             agent.replay_buffer.set_side(side, side.rewards(holder, settings.shaping_gamma))
@@ -384,6 +421,10 @@ def _run(
             "reward_points": int(points),
             # The refit's own cost: a GP's grows as M³ with its rows.
             "reward_fit_s": round(fit_s, 2),
+            # Whether this cycle fitted its reward model, and a digest of what it is fitted
+            # on (pool and weights), which the next cycle compares (and a resumed run reads).
+            "reward_refit": refitted,
+            "reward_pool": key,
             "relabelled": relabelled,
             "reward_features": feat.mode,
             "reward_form": settings.form,
@@ -440,6 +481,7 @@ def _run(
             f"cycle {c}/{lc.cycles}  steps {agent.num_timesteps}  PGA frontier {_fmt(f_scores.stats())}"
             f"  candidate {_fmt(c_scores.stats())}  weights {w}"
             f"  success {100 * c_scores.success.mean():.0f}%  wall {wall:.1f}s"
+            + ("" if not learns_reward or refitted else "  reward kept (same frontier and weights)")
         )
         frontier = new_frontier
         if converged:

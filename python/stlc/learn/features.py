@@ -38,9 +38,17 @@ class Featurizer:
             self.slices[name] = (slice(start, start + size), shape)
             start += size
         self.input_dim = start
-        mode = mode or str(getattr(task.reward, "features", "signals"))
-        readable = set(task.fields_read) <= set(self.inputs)
-        self.mode = "signals" if mode == "signals" and readable else "inputs"
+        # The task's own mode is resolved by the compiler (`features = signals` only when
+        # the inputs hold what the signals read; W0004 otherwise), so it is used as it is.
+        # A mode passed here (tests, tools) gets the same check, as an error.
+        self.mode = mode or str(task.reward.features)
+        if self.mode not in ("signals", "inputs"):
+            raise ValueError(f"reward features {self.mode!r}: expected 'signals' or 'inputs'")
+        missing = [f for f in task.fields_read if f not in self.inputs]
+        if self.mode == "signals" and missing:
+            raise ValueError(
+                f"the reward model cannot read the signals: reward.inputs has no {', '.join(missing)}"
+            )
         self.signals = [s.name for s in task.signals]
 
     def column_names(self) -> list[str]:
