@@ -201,6 +201,8 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
     )
     assert resumed.returncode == 0, resumed.stderr
     assert "pre-fitted" not in resumed.stdout + resumed.stderr
+    # HER's advice to pass truncate_last_trajectory=False is not one a user can follow.
+    assert "will be truncated" not in resumed.stderr
     assert [int(r["timesteps"]) for r in read_curve(out)] == [0, 200, 400, 600, 800]
     assert float(read_csv(out / "metrics.csv")[-1]["bc_action_error"]) >= 0.0
     assert json.loads((out / "summary.json").read_text())["timesteps"] == 900

@@ -111,7 +111,7 @@ def load_cycle(
             # A run directory from before the buffer moved into the cycle's directory.
             replay, tape_path = rd.checkpoint / "replay.pkl", rd.checkpoint / "tape.npz"
         if replay.is_file() or tape_path.is_file():
-            _read(replay, lambda p: agent.load_replay_buffer(str(p)))
+            _read(replay, lambda p: _load_replay(agent, p))
             tape = _read(tape_path, training.RewardTape.load)
             _check_buffer(agent, tape, replay, tape_path)
         else:
@@ -189,3 +189,17 @@ def load_latest(
         rd.write_json(rd.root / "state.json", doc)
         return ck
     return None
+
+
+def _load_replay(agent: Any, path: Path) -> None:
+    """SB3's `load_replay_buffer`, without HER's warning that the last trajectory will be
+    truncated: a resumed run starts from a fresh reset, so the unfinished episode of the
+    checkpoint must end there, which is what the truncation does. The warning tells the
+    user to pass an argument that `stlc run --resume` does not take."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings(
+            "ignore", message="The last trajectory in the replay buffer will be truncated"
+        )
+        agent.load_replay_buffer(str(path))
