@@ -73,16 +73,41 @@ fn diagnostic(e: &SyntaxError, src: &str, tokens: &[lexer::Spanned<'_>]) -> Diag
                 Some((t, written)) => (Some(t), written),
                 None => (None, ""),
             };
-            if (text == "s" || text == "ms") && matches!(prev, Some(Tok::Number(_))) {
+            let found_keyword = lexer::lex(text)
+                .0
+                .first()
+                .is_some_and(|(_, t, _)| t.is_keyword());
+            if prev.is_some_and(is_temporal)
+                && (matches!(text, "}" | "," | ")" | "]") || found_keyword)
+            {
+                // `refit = always }`: a keyword where a value or an operand ends.
+                let before = tokens.partition_point(|&(_, _, r)| r <= span.start as usize);
+                let setting = before
+                    .checked_sub(2)
+                    .is_some_and(|i| matches!(tokens[i].1, Tok::Assign));
+                let kw = before
+                    .checked_sub(1)
+                    .and_then(|i| tokens.get(i))
+                    .map_or(*span, |t| Span::new(t.0, t.2));
+                let (label, hint) = if setting {
+                    (
+                        "a reserved word",
+                        format!(
+                            "`{prev_text}` is a reserved word, so it cannot be a setting's value"
+                        ),
+                    )
+                } else {
+                    (
+                        "an operator",
+                        format!("`{prev_text}` needs a formula after it"),
+                    )
+                };
+                d = d.with_secondary(kw, label).with_hint(hint);
+            } else if (text == "s" || text == "ms") && matches!(prev, Some(Tok::Number(_))) {
                 d = d.with_hint(format!(
                     "write the unit right after the number, without a space: `5{text}`"
                 ));
-            } else if lexer::lex(text)
-                .0
-                .first()
-                .is_some_and(|(_, t, _)| t.is_keyword())
-                && expected.iter().any(|e| e == "a name")
-            {
+            } else if found_keyword && expected.iter().any(|e| e == "a name") {
                 d = d.with_hint(format!("`{text}` is a reserved word; pick another name"));
             } else if text == "=" && matches!(prev, Some(Tok::Lt | Tok::Gt | Tok::Assign)) {
                 d = d.with_hint("comparisons are `<`, `<=`, `>`, `>=`");
@@ -157,6 +182,21 @@ fn expected_label(expected: &[String]) -> String {
             }
         }
     }
+}
+
+/// A temporal operator: a word that needs a formula after it (or on both sides).
+fn is_temporal(t: Tok<'_>) -> bool {
+    matches!(
+        t,
+        Tok::Always
+            | Tok::Eventually
+            | Tok::Until
+            | Tok::Next
+            | Tok::Historically
+            | Tok::Once
+            | Tok::Since
+            | Tok::Prev
+    )
 }
 
 /// The token that ends at or before `offset`, and how it is written.

@@ -94,7 +94,8 @@ fn json_output_has_the_documented_fields() {
     assert_eq!(out.status.code(), Some(1));
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
     assert_eq!(doc["errors"], 1);
-    assert_eq!(doc["warnings"], 1);
+    // 53: the unused signal (W0001), which also keeps the reward from its signals (W0004).
+    assert_eq!(doc["warnings"], 2);
     let d = &doc["diagnostics"][0];
     assert_eq!(d["code"], "E0014");
     assert_eq!(d["severity"], "error");
@@ -108,6 +109,7 @@ fn json_output_has_the_documented_fields() {
     assert_eq!(d["labels"][0]["message"], "first set here");
     assert_eq!(d["hints"][0], "remove one of them");
     assert_eq!(doc["diagnostics"][1]["severity"], "warning");
+    assert_eq!(doc["diagnostics"][2]["code"], "W0004");
 }
 
 #[test]
@@ -128,6 +130,13 @@ fn show_and_explain() {
     );
     assert!(s.contains(&line), "{line}\n{s}");
     assert_eq!(r["progress"], "time", "the default");
+    assert_eq!(r["refit"], "changed", "the default");
+    let out = stlc(&["show", "--format", "json", "tasks/pick_place_paper.task"]);
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        doc["reward"]["refit"], "every_cycle",
+        "Algorithm 1 as written"
+    );
     let out = stlc(&["show", "--format", "json", "tasks/pick_place.task"]);
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["reward"]["progress"], "features");
