@@ -138,6 +138,16 @@ def test_progress_features_moves_targets_only_where_the_model_sees_a_change() ->
     # The failed episode never lost fitness: no sample where its violation happens.
     assert np.all(timed.episodes[1].raw_target[1:] < 0)
     np.testing.assert_array_equal(seen.episodes[1].raw_target, 0.0)
+    # So it gives the data no rows (with time it has its own): its zeros would pull the
+    # reward of the states it shares with the good episode down. It still counts in the
+    # ranking (above).
+    quiet, good = seen.episodes[1].rows, seen.episodes[0].rows
+    assert quiet.start == quiet.stop and (good.start, good.stop) == (0, len(seen.y))
+    timed_rows = timed.episodes[1].rows
+    assert timed_rows.stop - timed_rows.start == 20 * (REACH.reward.samples + 1)
+    # Alone, its zeros are kept: there is nothing else to fit.
+    alone = infer_rewards(reach_task("model = mlp[8], progress = features"), [stuck], rng=0)
+    assert len(alone.y) > 0 and not np.any(alone.y)
     with pytest.raises(ValueError, match="progress must be"):
         infer_rewards(REACH, [wait_then_go], rng=0, progress="sideways")
     # Satisfied from the first sample (flat fitness): the clock is the whole ramp, so the
@@ -216,10 +226,13 @@ def test_scaling_rows_and_density() -> None:
     d = infer_rewards(task, eps, rng=1)
     k, sigma = task.reward.samples, task.reward.sigma
     assert k == 20
-    assert d.X.shape == (sum(ep.length * (k + 1) for ep in eps), 6)
-    assert d.y.shape == (len(d.X),) and d.from_state.sum() == sum(ep.length for ep in eps)
+    # The third never loses fitness, so with the task's `progress = features` it has no rows.
+    assert [e.rows.stop - e.rows.start for e in d.episodes] == [ep.length * (k + 1) for ep in eps[:2]] + [0]
+    fitted = eps[:2]
+    assert d.X.shape == (sum(ep.length * (k + 1) for ep in fitted), 6)
+    assert d.y.shape == (len(d.X),) and d.from_state.sum() == sum(ep.length for ep in fitted)
     assert np.max(np.abs(d.y)) == pytest.approx(task.reward.range)
-    for e, ep in zip(d.episodes, eps):
+    for e, ep in zip(d.episodes, fitted):
         T = ep.length
         X, y = d.X[e.rows], d.y[e.rows]
         xs, ys = X[T:].reshape(T, k, -1), y[T:].reshape(T, k)
@@ -230,7 +243,7 @@ def test_scaling_rows_and_density() -> None:
         assert np.std(xs - X[:T, None, :]) == pytest.approx(sigma, rel=0.15)
     plain = infer_rewards(task, eps, rng=1, density=False)
     np.testing.assert_array_equal(plain.X, d.X)
-    for e, ep in zip(plain.episodes, eps):
+    for e, ep in zip(plain.episodes, fitted):
         T = ep.length
         np.testing.assert_allclose(plain.y[e.rows][T:], np.repeat(plain.y[e.rows][:T], k))
     # Reproducible: the same seed gives the same data; None means the task's seed.

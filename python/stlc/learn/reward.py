@@ -97,7 +97,9 @@ class RewardData:
 
     Each episode of T samples owns a contiguous block of T·(k + 1) rows
     (`episodes[i].rows`): its T states first, then the k Gaussian samples of state 0, of
-    state 1, ... (row T + t·k + j is sample j of state t). `from_state` marks the rows
+    state 1, ... (row T + t·k + j is sample j of state t). With `progress = features` a
+    violating episode whose fitness never fell owns none (an empty slice), unless every
+    episode is such a one. `from_state` marks the rows
     that are states (not samples). `scale` is the final factor Δ_R / max|y_raw| (1 when
     every target is 0). `weights` are the spec weights w used.
     """
@@ -174,7 +176,9 @@ def infer_rewards(
     fitness half where the fitness is flat (an episode that satisfies its specs from the
     first sample), and a violating
     episode whose fitness never fell gets 0 at every state: there is no sample where its
-    violation happens. Why: Pick-and-Place's features are d = ‖cube − target‖ alone,
+    violation happens. Such an episode then contributes no rows to the data (unless every
+    episode is one): zeros at the states it shares with the good episodes would only pull
+    their reward down there. Why: Pick-and-Place's features are d = ‖cube − target‖ alone,
     which stays at its starting value until the gripper carries the cube. With `"time"`
     the same d gets targets from 0 to +0.6 along a good demonstration and −3 along the
     failed one (which sat at d ≈ 0.1), and the fitted GP rewarded the starting distances
@@ -233,8 +237,9 @@ def infer_rewards(
     clocks = _feature_clocks(task, inputs) if mode == "features" else None
 
     k, sigma = int(task.reward.samples), float(task.reward.sigma)
-    blocks_x, blocks_y, blocks_state, targets = [], [], [], []
-    row = 0
+    # Per episode: its rows (states, then samples), which of them are states, its targets.
+    built: list[tuple[list[np.ndarray], list[np.ndarray], np.ndarray, EpisodeTargets]] = []
+    silent: list[bool] = []
     for i in range(m):
         p = w @ prefix[i]  # (T,)
         T = len(p)
@@ -261,23 +266,39 @@ def infer_rewards(
             if density:
                 yk = yk * np.exp(-np.sum(noise**2, axis=2) / (2 * sigma**2))
             ys.append(yk.reshape(T * k))
-        blocks_x.extend(xs)
-        blocks_y.extend(ys)
-        blocks_state.append(np.arange(T * (k + 1)) < T)
-        targets.append(
-            EpisodeTargets(
-                rank=ranks[i],
-                r_tau=float(r_tau[i]),
-                satisfied=satisfied,
-                robustness=R[i],
-                fitness=p,
-                factor=factor,
-                raw_target=y,
-                target=y,
-                rows=slice(row, row + T * (k + 1)),
-            )
+        target = EpisodeTargets(
+            rank=ranks[i],
+            r_tau=float(r_tau[i]),
+            satisfied=satisfied,
+            robustness=R[i],
+            fitness=p,
+            factor=factor,
+            raw_target=y,
+            target=y,
+            rows=slice(0, 0),
         )
-        row += T * (k + 1)
+        built.append((xs, ys, np.arange(T * (k + 1)) < T, target))
+        # progress = features: a violating episode whose fitness never fell has a target
+        # of 0 at every state, which says nothing about where it failed, yet would pull
+        # the reward of every state it shares with the good episodes to 0 (Pick-and-Place:
+        # the failed demonstration holds the cube at d ≈ 0.1, on the good ones' way to
+        # the target). So it gets no rows; it still counts in the ranking.
+        silent.append(clocks is not None and not satisfied and not np.any(y))
+
+    drop = not all(silent)  # with nothing else to fit, the zeros are kept
+    blocks_x, blocks_y, blocks_state, targets = [], [], [], []
+    row = 0
+    for (xs, ys, state, target), quiet in zip(built, silent):
+        if not (quiet and drop):
+            n = len(state)
+            blocks_x.extend(xs)
+            blocks_y.extend(ys)
+            blocks_state.append(state)
+            target.rows = slice(row, row + n)
+            row += n
+        else:
+            target.rows = slice(row, row)
+        targets.append(target)
 
     X = np.concatenate(blocks_x)
     Y = np.concatenate(blocks_y)
