@@ -1,14 +1,17 @@
-"""Where the valley of the approach-feature Pick-and-Place reward comes from
-(docs/results.md, "Sixth attempt"): the targets AL-STL infers in cycle 1 of
+"""Where the valley of the approach-feature Pick-and-Place reward came from
+(docs/results.md, "Sixth attempt"; docs/algorithm.md, "A violating episode whose
+fitness never fell gives the fit no rows"): the targets AL-STL infers in cycle 1 of
 `docs/results/pick_place_grip/task.task` (reward features d = ‖cube − target‖ and
-g = ‖gripper − cube‖, `progress = features`), binned by d among the rows with the gripper
-on the cube (g < 0.03), with the demonstration each comes from; then the GP reward fitted
-to them twice, with gpytorch's ConstantMean (what `GPReward` uses) and with a LinearMean,
-and both profiles along d at g = 0.01 and g = 0.10.
+g = ‖gripper − cube‖, `progress = features`), as the run of that section had them, with
+the failed demonstration's rows (all 0) among them: binned by d among the rows with the
+gripper on the cube (g < 0.03), with the demonstration each comes from. Then the GP
+reward fitted to them with gpytorch's ConstantMean (what `GPReward` uses) and with a
+LinearMean, and last to the rows `infer_rewards` gives now, without those zeros; each
+profile along d at g = 0.01 and g = 0.10.
 
     .venv/bin/python benches/pick_place_reward_valley.py
 
-About 5 minutes on an idle core (two GP fits on 2 000 rows). Not a benchmark of speed."""
+About 5 minutes on an idle core (three GP fits on 2 000 rows). Not a benchmark of speed."""
 
 from __future__ import annotations
 
@@ -20,7 +23,7 @@ from typing import Any
 import numpy as np
 import stlc
 import torch
-from stlc.learn.episode import load_episodes
+from stlc.learn.episode import load_episodes, reward_inputs
 from stlc.learn.features import Featurizer
 from stlc.learn.frontier import score, spec_graph
 from stlc.learn.reward import DEFAULT_GP_POINTS, DEFAULT_GP_TOL, infer_rewards
@@ -30,7 +33,10 @@ RUN = ROOT / "docs/results/pick_place_grip"
 GRID = np.linspace(0.0, 0.25, 11)
 
 
-def targets() -> tuple[np.ndarray, np.ndarray]:
+def targets() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The features and targets with the silent episodes' zero rows put back (states and
+    `reward.samples` Gaussian samples each, as `infer_rewards` made them before), and a
+    mask of those rows."""
     task = stlc.load(RUN / "task.task")
     demos, _ = load_episodes(RUN / "demos/task.npz")
     sc = score(task, demos)
@@ -38,10 +44,27 @@ def targets() -> tuple[np.ndarray, np.ndarray]:
     data = infer_rewards(task, demos, weights, rng=np.random.default_rng(1), density=False)
     feat = Featurizer(task)
     assert feat.column_names() == ["d", "g"], feat.column_names()
-    F, y = feat(data.X), data.y
-    owner = np.zeros(len(y), dtype=int)
+    Xs, ys, owners, silent = (
+        [data.X],
+        [data.y],
+        [np.zeros(len(data.y), dtype=int)],
+        [np.zeros(len(data.y), bool)],
+    )
     for k, e in enumerate(data.episodes):
-        owner[e.rows] = k
+        owners[0][e.rows] = k
+    gen = np.random.default_rng(2)
+    k_samples, sigma = int(task.reward.samples), float(task.reward.sigma)
+    for k, (e, ep) in enumerate(zip(data.episodes, demos)):
+        if e.rows.stop > e.rows.start:
+            continue
+        x = reward_inputs(task, ep.fields)
+        noise = gen.normal(0.0, sigma, size=(len(x), k_samples, x.shape[1]))
+        rows = np.concatenate([x, (x[:, None, :] + noise).reshape(-1, x.shape[1])])
+        Xs.append(rows)
+        ys.append(np.zeros(len(rows)))
+        owners.append(np.full(len(rows), k))
+        silent.append(np.ones(len(rows), bool))
+    F, y, owner = feat(np.concatenate(Xs)), np.concatenate(ys), np.concatenate(owners)
     near = F[:, 1] < 0.03
     print(f"{len(y)} rows; gripper on the cube (g < 0.03): {near.sum()}")
     print("d bin          rows  mean target  rows per demonstration")
@@ -57,10 +80,10 @@ def targets() -> tuple[np.ndarray, np.ndarray]:
             f"demonstration {k}: starts at d = {start:.3f}, satisfies every spec: {bool(sc.satisfied[k])},"
             f" targets {y[m].min():+.2f} … {y[m].max():+.2f}"
         )
-    return F, y
+    return F, y, np.concatenate(silent)
 
 
-def profile(F: np.ndarray, y: np.ndarray, linear: bool) -> None:
+def profile(F: np.ndarray, y: np.ndarray, linear: bool, title: str = "") -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         import gpytorch
@@ -103,7 +126,7 @@ def profile(F: np.ndarray, y: np.ndarray, linear: bool) -> None:
                 break
         model.eval()
         likelihood.eval()
-        name = "LinearMean" if linear else "ConstantMean"
+        name = ("LinearMean" if linear else "ConstantMean") + title
         print(f"\n{name}: {len(losses)} Adam steps, loss {losses[-1]:.4f}, {time.time() - t0:.0f} s")
         print("d       " + " ".join(f"{d:6.3f}" for d in GRID))
         with torch.no_grad():
@@ -115,9 +138,10 @@ def profile(F: np.ndarray, y: np.ndarray, linear: bool) -> None:
 
 def main() -> None:
     torch.set_num_threads(1)
-    F, y = targets()
+    F, y, silent = targets()
     profile(F, y, linear=False)
     profile(F, y, linear=True)
+    profile(F[~silent], y[~silent], linear=False, title=f" without the {silent.sum()} zero rows (as now)")
 
 
 if __name__ == "__main__":
