@@ -354,8 +354,9 @@ def _run(
             points = len(data.y)
             if _keeps_reward(task, held, metrics, key):
                 # The same episodes and weights as the held model was fitted on: a refit
-                # would only redraw the Gaussian samples, a new reward with nothing new in
-                # it, which the critic would then chase (`reward.refit = changed`).
+                # would only redraw the Gaussian samples and the initial weights, and
+                # relabel the buffer with a reward that moved by that noise alone
+                # (`reward.refit = changed`; docs/algorithm.md).
                 model_r = held
                 fit = {"loss": metrics[-1]["reward_loss"]}
             else:
