@@ -57,6 +57,8 @@ quickstart: build develop
 	@echo "== the report: runs/quickstart/report.md (plots in runs/quickstart/plots/)"
 	$(PY) -c 'import json; s = json.load(open("runs/quickstart/summary.json")); print({k: s[k] for k in ("success_rate", "spec_satisfaction", "episodes", "timesteps", "wall_s")})'
 
+# pytest --durations lists the slowest tests, so that what fills the 25-minute budget of
+# `make test` is visible in every run.
 test: build develop
 	cargo fmt --all -- --check
 	cargo clippy --locked --workspace --all-targets -- -D warnings
@@ -66,7 +68,7 @@ test: build develop
 	$(VENV)/bin/ruff check python tests/python tests/lsp benches
 	$(VENV)/bin/ruff format --check python tests/python tests/lsp benches
 	$(VENV)/bin/mypy python/stlc tests/python --ignore-missing-imports
-	$(PY) -m pytest -q -p no:cacheprovider tests/python
+	$(PY) -m pytest -q -p no:cacheprovider --durations=15 tests/python
 	$(PY) -m pytest -q -p no:cacheprovider tests/lsp
 
 # The sweeps of docs/results.md (every variant × 5 seeds; hours on 2 cores, see the

@@ -69,10 +69,10 @@ fn diagnostic(e: &SyntaxError, src: &str, tokens: &[lexer::Spanned<'_>]) -> Diag
                 Diagnostic::error(Code::UnexpectedToken, *span, format!("unexpected {found}"))
                     .with_label(expected_label(expected));
             let text = &src[span.range()];
-            let (prev, prev_text) = match previous_spanned(tokens, src, span.start as usize) {
-                Some((t, written)) => (Some(t), written),
-                None => (None, ""),
-            };
+            // The token just before the unexpected one, found once for every hint below.
+            let before = previous_index(tokens, span.start as usize);
+            let prev = before.map(|i| tokens[i].1);
+            let prev_text = before.map_or("", |i| &src[tokens[i].0..tokens[i].2]);
             let found_keyword = lexer::lex(text)
                 .0
                 .first()
@@ -81,14 +81,10 @@ fn diagnostic(e: &SyntaxError, src: &str, tokens: &[lexer::Spanned<'_>]) -> Diag
                 && (matches!(text, "}" | "," | ")" | "]") || found_keyword)
             {
                 // `refit = always }`: a keyword where a value or an operand ends.
-                let before = tokens.partition_point(|&(_, _, r)| r <= span.start as usize);
                 let setting = before
-                    .checked_sub(2)
+                    .and_then(|i| i.checked_sub(1))
                     .is_some_and(|i| matches!(tokens[i].1, Tok::Assign));
-                let kw = before
-                    .checked_sub(1)
-                    .and_then(|i| tokens.get(i))
-                    .map_or(*span, |t| Span::new(t.0, t.2));
+                let kw = before.map_or(*span, |i| Span::new(tokens[i].0, tokens[i].2));
                 let (label, hint) = if setting {
                     (
                         "a reserved word",
@@ -199,16 +195,11 @@ fn is_temporal(t: Tok<'_>) -> bool {
     )
 }
 
-/// The token that ends at or before `offset`, and how it is written.
-fn previous_spanned<'s>(
-    tokens: &[lexer::Spanned<'s>],
-    src: &'s str,
-    offset: usize,
-) -> Option<(Tok<'s>, &'s str)> {
-    let before = tokens.partition_point(|&(_, _, r)| r <= offset);
-    before
+/// The index of the last token that ends at or before `offset`.
+fn previous_index(tokens: &[lexer::Spanned<'_>], offset: usize) -> Option<usize> {
+    tokens
+        .partition_point(|&(_, _, r)| r <= offset)
         .checked_sub(1)
-        .map(|i| (tokens[i].1, &src[tokens[i].0..tokens[i].2]))
 }
 
 /// The one-letter spellings of temporal operators, which cannot be names.
