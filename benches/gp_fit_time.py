@@ -25,6 +25,9 @@ from stlc.learn.frontier import score, spec_graph
 from stlc.learn.reward import DEFAULT_GP_TOL, GPReward, infer_rewards
 
 ROOT = Path(__file__).resolve().parents[1]
+# The task as it was when the numbers in the docs were measured: tasks/pick_place.task
+# before it gained the gripper feature g (a GP over d alone).
+TASK = ROOT / "docs/results/pick_place_progress/task.task"
 
 
 def main() -> None:
@@ -32,7 +35,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1, help="torch threads (a run's `learn.threads`)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    task = stlc.load(ROOT / "tasks/pick_place.task")
+    task = stlc.load(TASK)
     demos, _ = load_episodes(ROOT / "tasks/demos/pick_place.npz")
     w = np.asarray(spec_graph(task, score(task, demos))["spec_weights"])
     data = infer_rewards(task, demos, w, rng=np.random.default_rng(1), density=False)

@@ -22,6 +22,9 @@ from stlc.learn.frontier import score, spec_graph
 from stlc.learn.reward import infer_rewards, make_reward_model
 
 ROOT = Path(__file__).resolve().parents[1]
+# The task as it was when the numbers in the docs were measured: tasks/pick_place.task
+# before it gained the gripper feature g (a GP over d alone).
+TASK = ROOT / "docs/results/pick_place_progress/task.task"
 
 
 def main() -> None:
@@ -29,7 +32,7 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     demos, _ = load_episodes(ROOT / "tasks/demos/pick_place.npz")
     for mode in ("time", "features"):
-        task = stlc.load(ROOT / "tasks/pick_place.task", overrides=[f"reward.progress={mode}"])
+        task = stlc.load(TASK, overrides=[f"reward.progress={mode}"])
         w = np.asarray(spec_graph(task, score(task, demos))["spec_weights"])
         data = infer_rewards(task, demos, w, rng=np.random.default_rng(1), density=False)
         feat = Featurizer(task)

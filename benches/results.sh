@@ -10,7 +10,7 @@
 #   door_short        Door, 2 cycles x 2 000 steps, 5 evaluation episodes            ~10 min
 #   pick_place_short  Pick-and-Place, 2 cycles x 2 000 steps, 10 evaluation episodes ~5 min
 #   door              stlc run tasks/door.task (200k steps, SBX TQC, symmetric demos)  ~2-2.5 h
-#   pick_place        stlc run tasks/pick_place.task (300k steps, SBX TQC + HER)       ~2.5 h (not yet run)
+#   pick_place        stlc run tasks/pick_place.task (300k steps, SBX TQC + HER)       ~2 h (116 min on host B)
 #   door_full         the paper's table, tasks/door_paper.task (5e6 steps / 25 cycles) ~1.5-2 days (TQC at 30-40 steps/s)
 #   pick_place_full   the paper's table, tasks/pick_place_paper.task (1e7 steps)       ~3-4 days (more: [512]x3, batch 2048)
 set -euo pipefail

@@ -223,13 +223,15 @@ def test_violators_negative_and_worse_ranks_more_negative() -> None:
 def test_scaling_rows_and_density() -> None:
     task = stlc.load(ROOT / "tasks/pick_place.task")  # Δ_R = 3
     eps = [line_episode(approach(0.2, n)) for n in (8, 20)] + [line_episode(np.full(12, 0.3))]
+    for ep in eps:  # the task's reward also reads the gripper (signal g): it holds the cube
+        ep.fields["ee_pos"] = ep.fields["achieved_goal"].copy()
     d = infer_rewards(task, eps, rng=1)
     k, sigma = task.reward.samples, task.reward.sigma
     assert k == 20
     # The third never loses fitness, so with the task's `progress = features` it has no rows.
     assert [e.rows.stop - e.rows.start for e in d.episodes] == [ep.length * (k + 1) for ep in eps[:2]] + [0]
     fitted = eps[:2]
-    assert d.X.shape == (sum(ep.length * (k + 1) for ep in fitted), 6)
+    assert d.X.shape == (sum(ep.length * (k + 1) for ep in fitted), 9)
     assert d.y.shape == (len(d.X),) and d.from_state.sum() == sum(ep.length for ep in fitted)
     assert np.max(np.abs(d.y)) == pytest.approx(task.reward.range)
     for e, ep in zip(d.episodes, fitted):
