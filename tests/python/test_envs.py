@@ -396,11 +396,17 @@ def test_panda_signals_by_hand(name: str) -> None:
     fields = {
         "achieved_goal": np.stack([o["achieved_goal"] for o in obs_list]),
         "desired_goal": np.stack([o["desired_goal"] for o in obs_list]),
+        # panda-gym's observation starts with the end effector's position.
+        "ee_pos": np.stack([o["observation"][0:3] for o in obs_list]),
     }
-    d = task.signals_from_obs(fields)["d"]
+    signals = task.signals_from_obs(fields)
     np.testing.assert_allclose(
-        d, np.linalg.norm(fields["achieved_goal"] - fields["desired_goal"], axis=1), rtol=1e-6
+        signals["d"], np.linalg.norm(fields["achieved_goal"] - fields["desired_goal"], axis=1), rtol=1e-6
     )
+    if "g" in signals:  # Pick-and-Place's gripper-to-cube distance
+        np.testing.assert_allclose(
+            signals["g"], np.linalg.norm(fields["ee_pos"] - fields["achieved_goal"], axis=1), rtol=1e-6
+        )
 
 
 @pytest.mark.parametrize("name", list(PANDA_TASKS))
