@@ -21,15 +21,11 @@ at this budget; approaching the cube does not. About 3 minutes on 2 cores.
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-STLC = Path(sys.executable).with_name("stlc")
+from test_learning import stlc_run
 
 NEAR_TASK = """\
 task pp_near {
@@ -60,10 +56,7 @@ def train(tmp_path: Path, seed: int) -> Path:
     task = tmp_path / "near.task"
     task.write_text(NEAR_TASK)
     out = tmp_path / "run"
-    cmd = [str(STLC), "run", str(task), "--seed", str(seed), "--out", str(out), "--no-progress"]
-    env = {**os.environ, "STLC_PYTHON": sys.executable}
-    p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200)
-    assert p.returncode == 0, f"stlc run failed ({p.returncode}):\n{p.stdout}\n{p.stderr}"
+    stlc_run(str(task), "--seed", str(seed), out=out)
     return out
 
 
