@@ -420,7 +420,11 @@ impl RewardModel {
 
     /// Every feature finite, and for the MLP, which computes in f32, within f32's range
     /// (1e39 is a finite f64 but inf in f32, and inf − inf inside a layer is NaN).
-    fn check_features(&self, x: &[f64], row_len: Option<usize>) -> Result<(), ModelError> {
+    pub(crate) fn check_features(
+        &self,
+        x: &[f64],
+        row_len: Option<usize>,
+    ) -> Result<(), ModelError> {
         let limit = match self {
             RewardModel::Mlp(_) => f64::from(f32::MAX),
             RewardModel::Gp(_) => f64::MAX,
@@ -465,6 +469,126 @@ impl RewardModel {
                 no_nan(y, Some(i))
             })
             .collect()
+    }
+}
+
+/// The box of feature values a model was fitted on, and how its reward falls outside it
+/// (`reward.support = box`). A neural network extrapolates freely beyond its data, and a
+/// policy finds where: on Door, an MLP fitted on the demonstrations gave its maximum to
+/// the arm parked a metre from the handle, above every demonstrated state. Outside the
+/// box the model reads the nearest point of the box, and the reward drops by `range` per
+/// training spread of distance from it: R(x) = clamp(f(c(x)) − range·‖(x − c(x))/s‖, ±range),
+/// c(x) the coordinate-wise clamp into [lo, hi]. Inside the box R is f itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Support {
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    /// 1 / the spread of each feature over the training rows.
+    inv_spread: Vec<f64>,
+    range: f64,
+}
+
+impl Support {
+    /// `lo ≤ hi` and `spread > 0`, finite, one entry per feature.
+    pub fn new(
+        lo: Vec<f64>,
+        hi: Vec<f64>,
+        spread: &[f64],
+        range: f64,
+    ) -> Result<Support, ModelError> {
+        check_range(range)?;
+        if lo.is_empty() || hi.len() != lo.len() || spread.len() != lo.len() {
+            return err(format!(
+                "the support box needs one lower bound, upper bound and spread per feature, got {}, {} and {}",
+                lo.len(),
+                hi.len(),
+                spread.len()
+            ));
+        }
+        all_finite("support lower bounds", &lo)?;
+        all_finite("support upper bounds", &hi)?;
+        all_finite("support spreads", spread)?;
+        if let Some(i) = (0..lo.len()).find(|&i| lo[i] > hi[i]) {
+            return err(format!(
+                "support box: feature {i} has lower bound {} above its upper bound {}",
+                lo[i], hi[i]
+            ));
+        }
+        if let Some(i) = spread.iter().position(|s| *s <= 0.0) {
+            return err(format!(
+                "support box: feature {i} has spread {}, expected > 0",
+                spread[i]
+            ));
+        }
+        Ok(Support {
+            lo,
+            hi,
+            inv_spread: spread.iter().map(|s| 1.0 / s).collect(),
+            range,
+        })
+    }
+
+    pub fn dim(&self) -> usize {
+        self.lo.len()
+    }
+
+    /// Writes c(x) to `out` and returns ‖(x − c(x))/s‖.
+    fn clamp_into(&self, x: &[f64], out: &mut Vec<f64>) -> f64 {
+        let mut d2 = 0.0;
+        for (j, &v) in x.iter().enumerate() {
+            let c = v.clamp(self.lo[j], self.hi[j]);
+            let e = (v - c) * self.inv_spread[j];
+            d2 += e * e;
+            out.push(c);
+        }
+        d2.sqrt()
+    }
+
+    fn bound(&self, y: f64, dist: f64) -> f64 {
+        (y - self.range * dist).clamp(-self.range, self.range)
+    }
+
+    /// R of one feature vector under `model`.
+    pub fn predict(&self, model: &RewardModel, x: &[f64]) -> Result<f64, ModelError> {
+        if x.len() != model.input_dim() {
+            return err(format!(
+                "expected {} reward features, got {}",
+                model.input_dim(),
+                x.len()
+            ));
+        }
+        model.check_features(x, None)?;
+        Ok(self.predict_rows(model, x)?[0])
+    }
+
+    /// R of every row of `x` under `model` (see `RewardModel::predict_rows`).
+    pub fn predict_rows(&self, model: &RewardModel, x: &[f64]) -> Result<Vec<f64>, ModelError> {
+        let d = model.input_dim();
+        if d != self.dim() {
+            return err(format!(
+                "the support box has {} features, the model reads {d}",
+                self.dim()
+            ));
+        }
+        if !x.len().is_multiple_of(d) {
+            return err(format!(
+                "{} values are not whole rows of {d} reward features",
+                x.len()
+            ));
+        }
+        // Checked before clamping: an infinite feature would clamp to a finite one.
+        model.check_features(x, Some(d))?;
+        let mut inside = Vec::with_capacity(x.len());
+        let dist: Vec<f64> = x
+            .chunks_exact(d)
+            .map(|row| self.clamp_into(row, &mut inside))
+            .collect();
+        let ys = model.predict_rows(&inside)?;
+        Ok(ys
+            .into_iter()
+            .zip(dist)
+            .map(|(y, r)| self.bound(y, r))
+            .collect())
     }
 }
 
@@ -557,6 +681,80 @@ mod tests {
                 prop::collection::vec(-3.0f64..3.0, d),
             )
         })
+    }
+
+    fn box_case() -> (RewardModel, Support) {
+        // f(x) = x0 − x1 on two features, clamped to ±1; box [0, 1]², spreads 0.5 and 2.
+        let m = Mlp::new(2, vec![], vec![1.0, -1.0], 0.0, 1.0).unwrap();
+        let s = Support::new(vec![0.0, 0.0], vec![1.0, 1.0], &[0.5, 2.0], 1.0).unwrap();
+        (RewardModel::Mlp(m), s)
+    }
+
+    #[test]
+    fn support_is_the_model_inside_the_box_and_falls_outside_it() {
+        let (m, s) = box_case();
+        for x in [[0.0, 0.0], [0.3, 0.9], [1.0, 0.2]] {
+            assert_eq!(s.predict(&m, &x).unwrap(), m.predict(&x).unwrap());
+        }
+        // 0.25 past x0's upper bound is half a spread: f(1, 0) = 1, minus 0.5.
+        assert!((s.predict(&m, &[1.25, 0.0]).unwrap() - 0.5).abs() < 1e-6);
+        // The model alone would give its maximum there; far out the reward is −range.
+        assert_eq!(m.predict(&[1.25, 0.0]).unwrap(), 1.0);
+        assert_eq!(s.predict(&m, &[40.0, -3.0]).unwrap(), -1.0);
+        assert!(s.predict_rows(&m, &[]).unwrap().is_empty());
+        let rows = [0.3, 0.9, 1.25, 0.0, 40.0, -3.0];
+        let single: Vec<f64> = rows.chunks(2).map(|r| s.predict(&m, r).unwrap()).collect();
+        assert_eq!(s.predict_rows(&m, &rows).unwrap(), single);
+    }
+
+    #[test]
+    fn support_rejects_what_it_cannot_bound() {
+        let (m, s) = box_case();
+        // An infinite feature is an error, not a clamp to the box's edge.
+        let e = s.predict(&m, &[f64::INFINITY, 0.0]).unwrap_err();
+        assert!(e.0.contains("not finite"), "{e}");
+        assert!(s
+            .predict_rows(&m, &[0.0, 0.0, f64::NAN, 0.0])
+            .unwrap_err()
+            .0
+            .contains("row 1"));
+        assert!(s.predict(&m, &[0.0]).is_err());
+        assert!(Support::new(vec![1.0], vec![0.0], &[1.0], 1.0)
+            .unwrap_err()
+            .0
+            .contains("above"));
+        assert!(Support::new(vec![0.0], vec![1.0], &[0.0], 1.0)
+            .unwrap_err()
+            .0
+            .contains("spread"));
+        assert!(Support::new(vec![0.0], vec![1.0, 2.0], &[1.0], 1.0).is_err());
+        assert!(Support::new(vec![0.0], vec![f64::NAN], &[1.0], 1.0).is_err());
+        let three = Support::new(vec![0.0; 3], vec![1.0; 3], &[1.0; 3], 1.0).unwrap();
+        assert!(three
+            .predict_rows(&m, &[0.0; 6])
+            .unwrap_err()
+            .0
+            .contains("3 features"));
+    }
+
+    proptest! {
+        #[test]
+        fn support_never_rewards_leaving_the_box(
+            (d, layers, out_w, out_b, x) in mlp_case(),
+            step in 0.0f64..5.0,
+        ) {
+            // Moving a point away from the box never raises its reward above the reward at
+            // the box's nearest point.
+            let model = RewardModel::Mlp(Mlp::new(d, layers, out_w, out_b, 2.0).unwrap());
+            let s = Support::new(vec![-1.0; d], vec![1.0; d], &vec![0.7; d], 2.0).unwrap();
+            let inside: Vec<f64> = x.iter().map(|v| v.clamp(-1.0, 1.0)).collect();
+            prop_assert_eq!(s.predict(&model, &inside).unwrap(), model.predict(&inside).unwrap());
+            // A corner of the box, and a point `step` beyond it along the same signs.
+            let corner: Vec<f64> = x.iter().map(|v| v.signum()).collect();
+            let out: Vec<f64> = corner.iter().map(|c| c * (1.0 + step)).collect();
+            let at_box = s.predict(&model, &corner).unwrap();
+            prop_assert!(s.predict(&model, &out).unwrap() <= at_box + 1e-9);
+        }
     }
 
     proptest! {

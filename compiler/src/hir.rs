@@ -301,6 +301,34 @@ impl RewardRefit {
     }
 }
 
+/// What the learned reward is outside the feature values it was fitted on
+/// (`reward.support`; docs/algorithm.md, "Where the reward model has no data").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RewardSupport {
+    /// The model's own extrapolation (the paper's).
+    Off,
+    /// Outside the box of the training features, the reward at the box's nearest point
+    /// less `range` per training spread of distance from it.
+    Box,
+}
+
+impl RewardSupport {
+    pub fn name(self) -> &'static str {
+        match self {
+            RewardSupport::Off => "off",
+            RewardSupport::Box => "box",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<RewardSupport> {
+        match s {
+            "off" => Some(RewardSupport::Off),
+            "box" => Some(RewardSupport::Box),
+            _ => None,
+        }
+    }
+}
+
 /// The environment's own reward, for the baseline that learns from it
 /// (`reward.source = env_dense` / `env_sparse`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -358,6 +386,7 @@ pub struct RewardConfig {
     pub features: RewardFeatures,
     pub progress: RewardProgress,
     pub refit: RewardRefit,
+    pub support: RewardSupport,
     pub source: RewardSource,
 }
 

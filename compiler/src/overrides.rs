@@ -439,10 +439,17 @@ mod tests {
             "reward.features=inputs",
             "reward.progress=features",
             "reward.refit=every_cycle",
+            "reward.support=box",
         ])
         .task
         .expect("checks");
         assert_eq!(task.reward.refit, crate::hir::RewardRefit::EveryCycle);
+        assert_eq!(task.reward.support, crate::hir::RewardSupport::Box);
+        assert_eq!(
+            check(&[]).task.expect("checks").reward.support,
+            crate::hir::RewardSupport::Off,
+            "the paper's"
+        );
         assert_eq!(
             check(&[]).task.expect("checks").reward.refit,
             crate::hir::RewardRefit::Changed

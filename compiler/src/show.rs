@@ -305,11 +305,12 @@ pub fn text(task: &Task) -> String {
     );
     let _ = writeln!(
         o,
-        "    form {}, features {}, progress {}, refit {}",
+        "    form {}, features {}, progress {}, refit {}, support {}",
         r.form.name(),
         r.features.name(),
         r.progress.name(),
-        r.refit.name()
+        r.refit.name(),
+        r.support.name()
     );
     // Said only when it is not AL-STL's own reward, so that a baseline cannot pass for it.
     match r.source {
@@ -473,6 +474,7 @@ pub fn json(task: &Task) -> serde_json::Value {
             "features": task.reward.features.name(),
             "progress": task.reward.progress.name(),
             "refit": task.reward.refit.name(),
+            "support": task.reward.support.name(),
             "source": source_json_reward(task.reward.source),
         },
         "learn": learn_json(task),

@@ -9,7 +9,7 @@ use std::borrow::Cow;
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use stlc_alstl::reward::{Gp, GpScalars, Mlp, RewardModel};
+use stlc_alstl::reward::{Gp, GpScalars, Mlp, RewardModel, Support};
 use stlc_compiler::{bindings, hir};
 
 use crate::{guard, value_err, PyTask};
@@ -33,6 +33,29 @@ pub(crate) struct PyRewardKernel {
     input_dim: usize,
     features: Features,
     model: RewardModel,
+    /// `reward.support = box`: the model's reward outside the box it was fitted on.
+    support: Option<Support>,
+}
+
+/// (lower bounds, upper bounds, spreads) of the features, one entry each.
+type SupportArrays<'py> = (
+    PyReadonlyArray1<'py, f64>,
+    PyReadonlyArray1<'py, f64>,
+    PyReadonlyArray1<'py, f64>,
+);
+
+fn support_of(arrays: Option<SupportArrays<'_>>, range: f64) -> PyResult<Option<Support>> {
+    let Some((lo, hi, spread)) = arrays else {
+        return Ok(None);
+    };
+    Support::new(
+        lo.as_array().to_vec(),
+        hi.as_array().to_vec(),
+        &spread.as_array().to_vec(),
+        range,
+    )
+    .map(Some)
+    .map_err(value_err)
 }
 
 fn features(task: Option<&PyTask>, inputs: Vec<(String, usize)>) -> PyResult<(usize, Features)> {
@@ -77,11 +100,17 @@ impl PyRewardKernel {
         }
     }
 
-    fn new(input_dim: usize, features: Features, model: RewardModel) -> PyResult<Self> {
+    fn new(
+        input_dim: usize,
+        features: Features,
+        model: RewardModel,
+        support: Option<Support>,
+    ) -> PyResult<Self> {
         let k = PyRewardKernel {
             input_dim,
             features,
             model,
+            support,
         };
         if k.model.input_dim() != k.feature_dim() {
             return Err(PyValueError::new_err(format!(
@@ -89,6 +118,15 @@ impl PyRewardKernel {
                 k.model.input_dim(),
                 k.feature_dim()
             )));
+        }
+        if let Some(s) = &k.support {
+            if s.dim() != k.feature_dim() {
+                return Err(PyValueError::new_err(format!(
+                    "the support box has {} features, the model reads {}",
+                    s.dim(),
+                    k.feature_dim()
+                )));
+            }
         }
         Ok(k)
     }
@@ -146,7 +184,7 @@ impl PyRewardKernel {
     /// (standardisation folded into the first), `out_w` (last hidden,) and `out_b` the
     /// output layer. `task` None: the model reads the inputs; otherwise the task's signals.
     #[staticmethod]
-    #[pyo3(signature = (task, inputs, layers, out_w, out_b, range))]
+    #[pyo3(signature = (task, inputs, layers, out_w, out_b, range, support=None))]
     fn mlp(
         task: Option<PyRef<'_, PyTask>>,
         inputs: Vec<(String, usize)>,
@@ -154,6 +192,7 @@ impl PyRewardKernel {
         out_w: PyReadonlyArray1<'_, f32>,
         out_b: f32,
         range: f64,
+        support: Option<SupportArrays<'_>>,
     ) -> PyResult<Self> {
         guard(|| {
             let (input_dim, feats) = features(task.as_deref(), inputs)?;
@@ -171,7 +210,12 @@ impl PyRewardKernel {
             let first_in = layers.first().map_or(out_w.len(), |(w, _)| w.shape()[0]);
             let m = Mlp::new(first_in, ls, out_w.as_array().to_vec(), out_b, range)
                 .map_err(value_err)?;
-            Self::new(input_dim, feats, RewardModel::Mlp(m))
+            Self::new(
+                input_dim,
+                feats,
+                RewardModel::Mlp(m),
+                support_of(support, range)?,
+            )
         })
     }
 
@@ -179,7 +223,7 @@ impl PyRewardKernel {
     /// inputs divided by the lengthscales, `alpha` (n,), `mean`/`std`/`lengthscale` (d,).
     #[staticmethod]
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (task, inputs, z, alpha, mean, std, lengthscale, outputscale, y_scale, constant, range))]
+    #[pyo3(signature = (task, inputs, z, alpha, mean, std, lengthscale, outputscale, y_scale, constant, range, support=None))]
     fn gp(
         task: Option<PyRef<'_, PyTask>>,
         inputs: Vec<(String, usize)>,
@@ -192,6 +236,7 @@ impl PyRewardKernel {
         y_scale: f64,
         constant: f64,
         range: f64,
+        support: Option<SupportArrays<'_>>,
     ) -> PyResult<Self> {
         guard(|| {
             let (input_dim, feats) = features(task.as_deref(), inputs)?;
@@ -216,7 +261,12 @@ impl PyRewardKernel {
                 },
             )
             .map_err(value_err)?;
-            Self::new(input_dim, feats, RewardModel::Gp(g))
+            Self::new(
+                input_dim,
+                feats,
+                RewardModel::Gp(g),
+                support_of(support, range)?,
+            )
         })
     }
 
@@ -245,7 +295,11 @@ impl PyRewardKernel {
                 }
             };
             let f = self.featurize(v, 1)?;
-            self.model.predict(&f).map_err(value_err)
+            match &self.support {
+                Some(s) => s.predict(&self.model, &f),
+                None => self.model.predict(&f),
+            }
+            .map_err(value_err)
         })
     }
 
@@ -260,9 +314,14 @@ impl PyRewardKernel {
             self.check_width(shape[1])?;
             let v: Vec<f64> = x.as_array().iter().copied().collect();
             let f = self.featurize(&v, shape[0])?;
-            let model = &self.model;
+            let (model, support) = (&self.model, &self.support);
             // Relabelling a replay buffer is 10⁵–10⁶ rows: no reason to hold the GIL.
-            let out = py.detach(|| model.predict_rows(&f)).map_err(value_err)?;
+            let out = py
+                .detach(|| match support {
+                    Some(s) => s.predict_rows(model, &f),
+                    None => model.predict_rows(&f),
+                })
+                .map_err(value_err)?;
             Ok(PyArray1::from_vec(py, out))
         })
     }

@@ -92,6 +92,7 @@ class _RewardKernel:
         out_w: np.ndarray,
         out_b: float,
         range: float,
+        support: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> _RewardKernel: ...
     @staticmethod
     def gp(
@@ -106,6 +107,7 @@ class _RewardKernel:
         y_scale: float,
         constant: float,
         range: float,
+        support: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> _RewardKernel: ...
     @property
     def input_dim(self) -> int: ...

@@ -166,6 +166,8 @@ class RewardConfig:
     progress: str = "time"
     # When a cycle fits a new reward model: "changed" (only when its data changed) or "every_cycle".
     refit: str = "changed"
+    # The reward outside the feature values the model was fitted on: "off" or "box".
+    support: str = "off"
     # The reward the policy is trained on (AL-STL's learned one unless a baseline says so).
     source: RewardSource = RewardSource("learned")
 
@@ -469,6 +471,7 @@ class Task:
             r["features"],
             progress=r["progress"],
             refit=r["refit"],
+            support=r["support"],
             source=_setting(RewardSource, r["source"]),
         )
         lr = dict(d["learn"])

@@ -131,6 +131,7 @@ fn show_and_explain() {
     assert!(s.contains(&line), "{line}\n{s}");
     assert_eq!(r["progress"], "time", "the default");
     assert_eq!(r["refit"], "changed", "the default");
+    assert_eq!(r["support"], "off", "the default");
     let out = stlc(&["show", "--format", "json", "tasks/pick_place_paper.task"]);
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(
@@ -147,6 +148,7 @@ fn show_and_explain() {
         serde_json::json!({"kind": "merge", "statistic": "mean"})
     );
     assert_eq!(doc["env"]["action"]["size"], 7);
+    assert_eq!(doc["reward"]["support"], "box");
     let out = stlc(&["explain", "E0064"]);
     assert!(text(&out.stdout).contains("HER"));
     let out = stlc(&["explain", "envs"]);

@@ -13,7 +13,7 @@ use crate::envs::{ActionSpace, EnvSchema};
 use crate::hir::{
     Algo, Backend, DemoBuffer, DemoSource, DemosConfig, Device, EnvReward, FinalPolicy,
     FrontierUpdate, LearnConfig, Normalization, RewardConfig, RewardFeatures, RewardForm,
-    RewardModel, RewardProgress, RewardRefit, RewardSource, Signal, Statistic,
+    RewardModel, RewardProgress, RewardRefit, RewardSource, RewardSupport, Signal, Statistic,
 };
 use crate::suggest;
 
@@ -277,6 +277,10 @@ impl BlockChecker<'_> {
                 .word("refit")
                 .and_then(RewardRefit::parse)
                 .unwrap_or(RewardRefit::Changed),
+            support: get
+                .word("support")
+                .and_then(RewardSupport::parse)
+                .unwrap_or(RewardSupport::Off),
             source: match s.get("source").map(|x| &x.value) {
                 Some(Const::Sym(w)) if w == "constant" => RewardSource::Constant,
                 Some(Const::Sym(w)) if w == "env_dense" => RewardSource::Env(EnvReward::Dense),

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Union
@@ -43,6 +43,9 @@ __all__ = [
 ]
 
 FORMAT = "stlc-reward-model/1"
+# `reward.support`, and the arrays a `box` model's file keeps its box in.
+SUPPORTS = ("off", "box")
+_BOX_ARRAYS = ("support_lo", "support_hi", "support_spread")
 DEFAULT_GP_POINTS = 2000
 DEFAULT_GP_TOL = 1e-4
 GP_PATIENCE = 20  # steps over which the loss must fall by `tol`
@@ -392,6 +395,38 @@ class RewardModel(ABC):
     """
 
     _rust: Any = None  # the kernel on raw features, built on first use after a fit or load
+    # `reward.support`: "off" (the model's own extrapolation) or "box" (see `Support`).
+    support: str = "off"
+    # With "box", after a fit: the (lo, hi, spread) of every feature over the training rows.
+    box: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def _set_support(self, support: str) -> None:
+        if support not in SUPPORTS:
+            raise ValueError(f"support {support!r}: expected one of {', '.join(map(repr, SUPPORTS))}")
+        self.support = support
+        self.box = None
+
+    def _fit_support(self, X: np.ndarray) -> None:
+        """Records the box of the training features (all of them: a GP fits a subset)."""
+        self.box = None
+        if self.support == "box":
+            _, spread = _standardizer(X)
+            self.box = (X.min(axis=0), X.max(axis=0), spread)
+
+    def _support_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        if self.box is None:
+            return None
+        return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in self.box)  # type: ignore[return-value]
+
+    def _bound(self, x: np.ndarray, predict: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+        """`predict` on rows of `x` under the support box, in numpy: the reference the
+        Rust kernel's `Support` is tested against (`torch_predict`, `gpytorch_predict`)."""
+        if self.box is None:
+            return predict(x)
+        lo, hi, spread = self.box
+        inside = np.clip(x, lo, hi)
+        dist = np.sqrt(np.sum(((x - inside) / spread) ** 2, axis=-1))
+        return np.asarray(np.clip(predict(inside) - self.range * dist, -self.range, self.range))
 
     kind: ClassVar[str]
     range: float
@@ -419,6 +454,9 @@ class RewardModel(ABC):
         if self.input_dim is None:
             raise RuntimeError(f"{type(self).__name__}.save: the model is not fitted")
         meta, arrays = self._arrays()
+        meta["support"] = self.support
+        if self.box is not None:
+            arrays = {**arrays, **dict(zip(_BOX_ARRAYS, self.box))}
         doc = json.dumps({"format": FORMAT, "kind": self.kind, **meta})
         write_atomic(path, lambda f: np.savez(f, meta=np.array(doc), **arrays))  # type: ignore[arg-type]
 
@@ -446,7 +484,21 @@ class RewardModel(ABC):
         target = kinds[kind]
         if cls is not RewardModel and target is not cls:
             raise ValueError(f"{path}: holds a {kind!r} model, not a {cls.__name__}")
-        return target._from_arrays(meta, arrays)
+        # Models saved before `reward.support` have none.
+        support = meta.pop("support", "off")
+        box = [arrays.pop(k) for k in _BOX_ARRAYS if k in arrays]
+        model = target._from_arrays(meta, arrays)
+        try:
+            model._set_support(support)
+        except ValueError as e:
+            raise ValueError(f"{path}: {e}") from None
+        if support == "box":
+            if len(box) != len(_BOX_ARRAYS) or any(b.shape != (model.input_dim,) for b in box):
+                raise ValueError(
+                    f"{path}: a `support = box` model without its box for {model.input_dim} features"
+                )
+            model.box = (box[0], box[1], box[2])
+        return model
 
     def _check_fit_data(self, X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         X = np.asarray(X, dtype=np.float64)
@@ -514,7 +566,9 @@ class MLPReward(RewardModel):
         lr: float = 1e-3,
         batch_size: int = 256,
         seed: int = 0,
+        support: str = "off",
     ) -> None:
+        self._set_support(support)
         if not hidden or any(int(h) < 1 for h in hidden):
             raise ValueError(f"hidden sizes must be positive integers, got {list(hidden)}")
         if not range > 0:
@@ -537,6 +591,7 @@ class MLPReward(RewardModel):
         import torch
 
         X, y = self._check_fit_data(X, y)
+        self._fit_support(X)
         self.mean, self.std = _standardizer(X)
         Xt = torch.from_numpy((X - self.mean) / self.std).float()
         yt = torch.from_numpy(y).float()
@@ -604,7 +659,13 @@ class MLPReward(RewardModel):
             raise RuntimeError("MLPReward.kernel: the model is not fitted")
         last_w, last_b = self._fast[-1]
         return _RewardKernel.mlp(
-            task, list(inputs), list(self._fast[:-1]), last_w, float(last_b[0]), self.range
+            task,
+            list(inputs),
+            list(self._fast[:-1]),
+            last_w,
+            float(last_b[0]),
+            self.range,
+            self._support_arrays(),
         )
 
     def torch_network(self) -> Any:
@@ -630,10 +691,15 @@ class MLPReward(RewardModel):
         import torch
 
         x = self._check_input(X)
-        with torch.no_grad():
-            z = torch.from_numpy(np.atleast_2d((x - self.mean) / self.std).astype(np.float32))
-            out = self.torch_network()(z)[:, 0].double().numpy()
-        out = np.clip(out, -self.range, self.range)
+        net = self.torch_network()
+
+        def forward(rows: np.ndarray) -> np.ndarray:
+            with torch.no_grad():
+                z = torch.from_numpy(((rows - self.mean) / self.std).astype(np.float32))
+                out = net(z)[:, 0].double().numpy()
+            return np.asarray(np.clip(out, -self.range, self.range))
+
+        out = self._bound(np.atleast_2d(x), forward)
         return out if x.ndim == 2 else np.asarray(out[0])
 
     def _arrays(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -702,7 +768,9 @@ class GPReward(RewardModel):
         max_points: int = DEFAULT_GP_POINTS,
         tol: float = DEFAULT_GP_TOL,
         seed: int = 0,
+        support: str = "off",
     ) -> None:
+        self._set_support(support)
         if not range > 0:
             raise ValueError(f"range must be > 0, got {range}")
         if max_points < 1:
@@ -744,6 +812,7 @@ class GPReward(RewardModel):
             import gpytorch
 
         X, y = self._check_fit_data(X, y)
+        self._fit_support(X)
         total = len(X)
         if total > self.max_points:
             keep = np.sort(np.random.default_rng(self.seed).choice(total, self.max_points, replace=False))
@@ -849,6 +918,7 @@ class GPReward(RewardModel):
             self.y_scale,
             self.constant,
             self.range,
+            self._support_arrays(),
         )
 
     def gpytorch_predict(self, X: np.ndarray) -> np.ndarray:
@@ -863,10 +933,14 @@ class GPReward(RewardModel):
         model, likelihood = self._gpytorch
         model.eval()
         likelihood.eval()
-        z = torch.from_numpy(np.atleast_2d((x - self.mean) / self.std))
-        with torch.no_grad(), gpytorch.settings.max_cholesky_size(len(self.Z) + 1):
-            mu = model(z).mean.numpy()
-        out = np.clip(self.y_scale * mu, -self.range, self.range)
+
+        def forward(rows: np.ndarray) -> np.ndarray:
+            z = torch.from_numpy((rows - self.mean) / self.std)
+            with torch.no_grad(), gpytorch.settings.max_cholesky_size(len(self.Z) + 1):
+                mu = model(z).mean.numpy()
+            return np.asarray(np.clip(self.y_scale * mu, -self.range, self.range))
+
+        out = self._bound(np.atleast_2d(x), forward)
         return out if x.ndim == 2 else np.asarray(out[0])
 
     def _arrays(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -922,8 +996,11 @@ def make_reward_model(task: Task, seed: int = 0) -> RewardModel:
     the task's range, epochs (the GP's Adam iterations) and lr (MLP only; see GPReward)."""
     spec = task.reward.model
     cfg = task.reward
+    support = str(getattr(cfg, "support", "off"))
     if spec.kind == "gp":
-        return GPReward(cfg.range, iterations=cfg.epochs, seed=seed)
+        return GPReward(cfg.range, iterations=cfg.epochs, seed=seed, support=support)
     if spec.kind == "mlp":
-        return MLPReward(list(spec.hidden), cfg.range, epochs=cfg.epochs, lr=cfg.lr, seed=seed)
+        return MLPReward(
+            list(spec.hidden), cfg.range, epochs=cfg.epochs, lr=cfg.lr, seed=seed, support=support
+        )
     raise ValueError(f"unknown reward model {spec!r}: expected `mlp[h1, h2, ...]` or `gp`")
