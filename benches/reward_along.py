@@ -9,7 +9,9 @@ prints, under that cycle's own reward model: where the episode ends (the reward 
 features at its last state), the reward at its start, its end and its mean and maximum,
 and the same for every demonstration of the run. Where the model was fitted with
 `reward.support = box`, it also prints how far each end state lies outside the box, in
-training spreads. docs/algorithm.md, "Where the reward model has no data", has a Door
+training spreads. The rewards are the model's own R; the agent's is R less the offset of
+`reward.form = offset` where the task says so (Door's form is `state`: R itself).
+docs/algorithm.md, "Where the reward model has no data", has a Door
 run read this way (seed 2, cycles 7 and 8).
 
 Not a benchmark of speed; it is in benches/ with the other measuring scripts.

@@ -139,14 +139,16 @@ def test_a_cycle_keeps_the_reward_model_while_its_data_stay_the_same(tmp_path: P
     """`reward.refit = changed`: a cycle fits a new model exactly when the pool (frontier
     and demonstrations) or the weights changed; otherwise it keeps the last one, byte for
     for value, also across a resume. `every_cycle` fits in every cycle. 200 A2C steps a
-    cycle do not beat the demonstrations, so a `merge(mean)` frontier stays as it was."""
+    cycle do not beat the demonstrations, so a `merge(mean)` frontier stays as it was.
+    The first run bounds its reward by the data (`reward.support = box`): the box is saved
+    with every cycle's model and kept, and resumed, with it."""
     lake = str(TASKS / "frozenlake4x4.task")
     short = [
         *("--set", "learn.timesteps=600", "--set", "learn.cycles=3", "--set", "learn.curve_every=0"),
         *("--set", "learn.frontier=merge(mean)"),
     ]
     out = tmp_path / "changed"
-    stlc_run(lake, *short, out=out)
+    stlc_run(lake, *short, "--set", "reward.support=box", out=out)
     rows = metrics(out)
     refit = [r["reward_refit"] == "True" for r in rows]
     pools = [r["reward_pool"] for r in rows]
@@ -154,6 +156,9 @@ def test_a_cycle_keeps_the_reward_model_while_its_data_stay_the_same(tmp_path: P
     assert refit[1:] == [a != b for a, b in zip(pools, pools[1:])]
     assert not all(refit), "the frontier changed in every cycle: the test needs fewer steps"
     models = [_npz(out / "cycles" / f"cycle_{c:03d}" / "reward_model.npz") for c in (1, 2, 3)]
+    for m in models:
+        assert json.loads(str(m["meta"]))["support"] == "box"
+        assert np.all(m["support_lo"] <= m["support_hi"]) and np.all(m["support_spread"] > 0)
     for c in (1, 2):
         assert _same(models[c], models[c - 1]) == (not refit[c]), c
         if not refit[c]:
@@ -167,6 +172,9 @@ def test_a_cycle_keeps_the_reward_model_while_its_data_stay_the_same(tmp_path: P
     kept = rows[3]["reward_pool"] == rows[2]["reward_pool"]
     assert (rows[3]["reward_refit"] == "True") == (not kept)
     assert _same(_npz(out / "cycles" / "cycle_004" / "reward_model.npz"), models[2]) == kept
+    from stlc.learn.reward import RewardModel
+
+    assert RewardModel.load(out / "final" / "reward_model.npz").support == "box"
 
     every = tmp_path / "every_cycle"
     stlc_run(lake, *short, "--set", "reward.refit=every_cycle", out=every)

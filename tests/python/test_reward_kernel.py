@@ -181,10 +181,25 @@ def test_support_box_files_and_values_are_checked(tmp_path: Path) -> None:
     np.savez(broken, **arrays)
     with pytest.raises(ValueError, match="support = box` model without its box for 3 features"):
         RewardModel.load(broken)
+    for key, value, what in [
+        ("support_lo", np.array([0.0, np.nan, 0.0]), "not finite"),
+        ("support_lo", np.array([0.0, 9.0, 0.0]), "lower bound above its upper bound"),
+        ("support_spread", np.array([1.0, 0.0, 1.0]), "spread that is not > 0"),
+    ]:
+        with np.load(path) as d:
+            bad = {k: d[k] for k in d.files}
+        bad[key] = value
+        np.savez(broken, **bad)
+        with pytest.raises(ValueError, match=f"broken.npz: the support box has .*{what}"):
+            RewardModel.load(broken)
+    # Code that predates the box reads format /1 only, so it refuses such a file.
+    with np.load(path) as d:
+        assert json.loads(str(d["meta"]))["format"] == "stlc-reward-model/2"
     # A model saved before the setting existed reads back as `off`.
     with np.load(path) as d:
         meta = json.loads(str(d["meta"]))
         meta.pop("support")
+        meta["format"] = "stlc-reward-model/1"
         old = {k: d[k] for k in d.files if not k.startswith("support_") and k != "meta"}
     np.savez(tmp_path / "old.npz", meta=np.array(json.dumps(meta)), **old)
     assert RewardModel.load(tmp_path / "old.npz").support == "off"
@@ -208,9 +223,9 @@ def test_task_support_reaches_the_model() -> None:
     from stlc.learn.reward import make_reward_model
 
     door = stlc.load(ROOT / "tasks/door.task")
-    assert door.reward.support == "box" and make_reward_model(door).support == "box"
-    off = stlc.load(ROOT / "tasks/door.task", overrides=["reward.support=off"])
-    assert make_reward_model(off).support == "off"
+    assert door.reward.support == "off" and make_reward_model(door).support == "off"
+    box = stlc.load(ROOT / "tasks/door.task", overrides=["reward.support=box"])
+    assert make_reward_model(box).support == "box"
     reach = stlc.load(ROOT / "tasks/panda_reach.task", overrides=["reward.support=box"])
     assert make_reward_model(reach).support == "box"
     assert stlc.load(ROOT / "tasks/pick_place.task").reward.support == "off"

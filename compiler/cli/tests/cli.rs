@@ -148,7 +148,10 @@ fn show_and_explain() {
         serde_json::json!({"kind": "merge", "statistic": "mean"})
     );
     assert_eq!(doc["env"]["action"]["size"], 7);
-    assert_eq!(doc["reward"]["support"], "box");
+    assert_eq!(doc["reward"]["support"], "off");
+    let out = stlc(&["show", "tasks/door.task", "--set", "reward.support=box"]);
+    let s = text(&out.stdout);
+    assert!(s.contains("refit changed, support box"), "{s}");
     let out = stlc(&["explain", "E0064"]);
     assert!(text(&out.stdout).contains("HER"));
     let out = stlc(&["explain", "envs"]);

@@ -43,6 +43,9 @@ __all__ = [
 ]
 
 FORMAT = "stlc-reward-model/1"
+# A file with a support box: code that predates the box refuses it (format /1 only)
+# instead of predicting without it.
+FORMAT_BOX = "stlc-reward-model/2"
 # `reward.support`, and the arrays a `box` model's file keeps its box in.
 SUPPORTS = ("off", "box")
 _BOX_ARRAYS = ("support_lo", "support_hi", "support_spread")
@@ -457,7 +460,7 @@ class RewardModel(ABC):
         meta["support"] = self.support
         if self.box is not None:
             arrays = {**arrays, **dict(zip(_BOX_ARRAYS, self.box))}
-        doc = json.dumps({"format": FORMAT, "kind": self.kind, **meta})
+        doc = json.dumps({"format": FORMAT if self.box is None else FORMAT_BOX, "kind": self.kind, **meta})
         write_atomic(path, lambda f: np.savez(f, meta=np.array(doc), **arrays))  # type: ignore[arg-type]
 
     @classmethod
@@ -475,8 +478,8 @@ class RewardModel(ABC):
             meta = json.loads(str(arrays.pop("meta")))
         except (KeyError, json.JSONDecodeError):
             raise ValueError(f"{path}: not an stlc reward model (no `meta` record)") from None
-        if meta.get("format") != FORMAT:
-            raise ValueError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
+        if meta.get("format") not in (FORMAT, FORMAT_BOX):
+            raise ValueError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r} or {FORMAT_BOX!r}")
         kinds: dict[str, type[RewardModel]] = {"mlp": MLPReward, "gp": GPReward}
         kind = meta.get("kind")
         if kind not in kinds:
@@ -497,7 +500,15 @@ class RewardModel(ABC):
                 raise ValueError(
                     f"{path}: a `support = box` model without its box for {model.input_dim} features"
                 )
-            model.box = (box[0], box[1], box[2])
+            lo, hi, spread = (np.asarray(b, dtype=np.float64) for b in box)
+            # Checked here, where the file is named, not first by the kernel mid-run.
+            if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(np.isfinite(spread))):
+                raise ValueError(f"{path}: the support box has values that are not finite")
+            if np.any(lo > hi):
+                raise ValueError(f"{path}: the support box has a lower bound above its upper bound")
+            if np.any(spread <= 0):
+                raise ValueError(f"{path}: the support box has a spread that is not > 0")
+            model.box = (lo, hi, spread)
         return model
 
     def _check_fit_data(self, X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
