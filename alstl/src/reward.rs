@@ -403,6 +403,12 @@ impl RewardModel {
 
     /// The reward of one feature vector; `x.len()` must be `input_dim()`.
     pub fn predict(&self, x: &[f64]) -> Result<f64, ModelError> {
+        self.check_one(x)?;
+        self.predict_checked(x)
+    }
+
+    /// One feature vector of the right length, every feature usable.
+    fn check_one(&self, x: &[f64]) -> Result<(), ModelError> {
         if x.len() != self.input_dim() {
             return err(format!(
                 "expected {} reward features, got {}",
@@ -410,7 +416,11 @@ impl RewardModel {
                 x.len()
             ));
         }
-        self.check_features(x, None)?;
+        self.check_features(x, None)
+    }
+
+    /// `predict` of a vector `check_one` accepted.
+    fn predict_checked(&self, x: &[f64]) -> Result<f64, ModelError> {
         let y = match self {
             RewardModel::Mlp(m) => m.predict(x),
             RewardModel::Gp(g) => g.predict(x),
@@ -420,11 +430,7 @@ impl RewardModel {
 
     /// Every feature finite, and for the MLP, which computes in f32, within f32's range
     /// (1e39 is a finite f64 but inf in f32, and inf − inf inside a layer is NaN).
-    pub(crate) fn check_features(
-        &self,
-        x: &[f64],
-        row_len: Option<usize>,
-    ) -> Result<(), ModelError> {
+    fn check_features(&self, x: &[f64], row_len: Option<usize>) -> Result<(), ModelError> {
         let limit = match self {
             RewardModel::Mlp(_) => f64::from(f32::MAX),
             RewardModel::Gp(_) => f64::MAX,
@@ -550,26 +556,30 @@ impl Support {
 
     /// R of one feature vector under `model`.
     pub fn predict(&self, model: &RewardModel, x: &[f64]) -> Result<f64, ModelError> {
-        if x.len() != model.input_dim() {
+        self.check_dim(model)?;
+        // Checked before clamping: an infinite feature would clamp to a finite one.
+        model.check_one(x)?;
+        // One step of training: one allocation, the features checked once.
+        let mut inside = Vec::with_capacity(x.len());
+        let dist = self.clamp_into(x, &mut inside);
+        Ok(self.bound(model.predict_checked(&inside)?, dist))
+    }
+
+    fn check_dim(&self, model: &RewardModel) -> Result<(), ModelError> {
+        if model.input_dim() != self.dim() {
             return err(format!(
-                "expected {} reward features, got {}",
-                model.input_dim(),
-                x.len()
+                "the support box has {} features, the model reads {}",
+                self.dim(),
+                model.input_dim()
             ));
         }
-        model.check_features(x, None)?;
-        Ok(self.predict_rows(model, x)?[0])
+        Ok(())
     }
 
     /// R of every row of `x` under `model` (see `RewardModel::predict_rows`).
     pub fn predict_rows(&self, model: &RewardModel, x: &[f64]) -> Result<Vec<f64>, ModelError> {
+        self.check_dim(model)?;
         let d = model.input_dim();
-        if d != self.dim() {
-            return err(format!(
-                "the support box has {} features, the model reads {d}",
-                self.dim()
-            ));
-        }
         if !x.len().is_multiple_of(d) {
             return err(format!(
                 "{} values are not whole rows of {d} reward features",

@@ -1007,7 +1007,7 @@ def make_reward_model(task: Task, seed: int = 0) -> RewardModel:
     the task's range, epochs (the GP's Adam iterations) and lr (MLP only; see GPReward)."""
     spec = task.reward.model
     cfg = task.reward
-    support = str(getattr(cfg, "support", "off"))
+    support = cfg.support
     if spec.kind == "gp":
         return GPReward(cfg.range, iterations=cfg.epochs, seed=seed, support=support)
     if spec.kind == "mlp":
