@@ -486,6 +486,24 @@ pub enum DemoBuffer {
     Symmetric,
 }
 
+/// Normalisation inside the critic's hidden layers (`learn.critic_norm`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CriticNorm {
+    /// None: the paper's TQC.
+    Off,
+    /// LayerNorm after each hidden layer (RLPD).
+    Layer,
+}
+
+impl CriticNorm {
+    pub fn name(self) -> &'static str {
+        match self {
+            CriticNorm::Off => "off",
+            CriticNorm::Layer => "layer",
+        }
+    }
+}
+
 /// Which policy a run's final evaluation scores (`learn.final_policy`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FinalPolicy {
@@ -584,6 +602,7 @@ pub struct LearnConfig {
     pub bc_weight: f64,
     pub bc_filter: bool,
     pub bc_warmup: u64,
+    pub critic_norm: CriticNorm,
 }
 
 #[derive(Debug, Clone, PartialEq)]

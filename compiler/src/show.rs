@@ -9,8 +9,8 @@ use serde_json::json;
 use crate::config::Const;
 use crate::envs::FieldSource;
 use crate::hir::{
-    ArithOp, Binding, Cmp, DemoSource, FinalPolicy, Formula, FrontierUpdate, RewardModel,
-    RewardSource, Task, Term, Window,
+    ArithOp, Binding, Cmp, CriticNorm, DemoSource, FinalPolicy, Formula, FrontierUpdate,
+    RewardModel, RewardSource, Task, Term, Window,
 };
 
 /// Names for printing: signals by id, observation fields by id.
@@ -394,6 +394,9 @@ pub fn text(task: &Task) -> String {
             "    final policy: the best cycle's, by its candidates' spec satisfaction (then mean PGA)"
         );
     }
+    if l.critic_norm != CriticNorm::Off {
+        let _ = writeln!(o, "    critic: LayerNorm after each hidden layer");
+    }
     if l.bc_pretrain > 0 || l.bc_weight > 0.0 || l.bc_warmup > 0 {
         let _ = writeln!(
             o,
@@ -484,7 +487,7 @@ pub fn json(task: &Task) -> serde_json::Value {
 /// The `learn` block of [`json`] (its own `json!`: one macro for the whole task
 /// exceeds the macro recursion limit).
 fn learn_json(task: &Task) -> serde_json::Value {
-    json!({
+    let mut learn = json!({
         "algo": task.learn.algo.name(),
         "her": task.learn.her,
         "timesteps": task.learn.timesteps,
@@ -521,10 +524,19 @@ fn learn_json(task: &Task) -> serde_json::Value {
         "curve_episodes": task.learn.curve_episodes,
         "eval_episodes": task.learn.eval_episodes,
         "eval_seeds": task.learn.eval_seeds,
+    });
+    // The actor's and critic's options, apart: one `json!` of every key passes the macro's
+    // recursion limit.
+    let networks = json!({
         "bc_epochs": task.learn.bc_epochs,
         "bc_pretrain": task.learn.bc_pretrain,
         "bc_weight": task.learn.bc_weight,
         "bc_filter": task.learn.bc_filter,
         "bc_warmup": task.learn.bc_warmup,
-    })
+        "critic_norm": task.learn.critic_norm.name(),
+    });
+    if let (Some(all), serde_json::Value::Object(more)) = (learn.as_object_mut(), networks) {
+        all.extend(more);
+    }
+    learn
 }

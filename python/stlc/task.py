@@ -221,6 +221,8 @@ class LearnConfig:
     bc_weight: float = 0.0
     bc_filter: bool = False
     bc_warmup: int = 0
+    # "off" or "layer": LayerNorm in the hidden layers of SBX's SAC / TQC critics.
+    critic_norm: str = "off"
     # Step the training env in a worker while the off-policy update runs (learn/overlap.py).
     overlap: bool = False
 

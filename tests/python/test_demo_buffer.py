@@ -157,6 +157,7 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
         "learn.bc_pretrain=200",
         "learn.bc_warmup=150",
         "learn.bc_weight=0.4",
+        "learn.critic_norm=layer",
     ]
     args = [a for s in sets for a in ("--set", s)]
     cmd = [str(STLC), "run", str(TASKS / "panda_reach.task"), *args, "--out", str(out), "--no-progress"]
@@ -171,7 +172,7 @@ def test_sbx_run_with_curve_resumes(tmp_path: Path) -> None:
     walls = [float(r["wall_s"]) for r in rows]
     assert walls == sorted(walls) and walls[0] > 0
     s = json.loads((out / "summary.json").read_text())
-    assert s["backend"] == "sbx" and s["demo_buffer"] == "symmetric"
+    assert s["backend"] == "sbx" and s["demo_buffer"] == "symmetric" and s["critic_norm"] == "layer"
     assert (s["bc_pretrain"], s["bc_warmup"], s["bc_weight"], s["bc_filter"]) == (200, 150, 0.4, False)
     for m in read_csv(out / "metrics.csv"):
         assert float(m["bc_action_error"]) >= 0.0 and 0.0 <= float(m["bc_filter_pass"]) <= 1.0

@@ -11,7 +11,7 @@ use crate::config::{self, Const, Setting};
 use crate::diagnostic::{Diagnostic, Sink};
 use crate::envs::{ActionSpace, EnvSchema};
 use crate::hir::{
-    Algo, Backend, DemoBuffer, DemoSource, DemosConfig, Device, EnvReward, FinalPolicy,
+    Algo, Backend, CriticNorm, DemoBuffer, DemoSource, DemosConfig, Device, EnvReward, FinalPolicy,
     FrontierUpdate, LearnConfig, Normalization, RewardConfig, RewardFeatures, RewardForm,
     RewardModel, RewardProgress, RewardRefit, RewardSource, RewardSupport, Signal, Statistic,
 };
@@ -516,6 +516,40 @@ impl BlockChecker<'_> {
                 );
             }
         }
+        // The critic's LayerNorm is an option of SBX's SAC/TQC critics; sb3-contrib's and
+        // the on-policy algorithms' networks have none.
+        if let Some(set) = s
+            .get("critic_norm")
+            .filter(|_| get.word("critic_norm") == Some("layer"))
+        {
+            if let Some(algo) = algo.filter(|a| !a.off_policy()) {
+                self.sink.push(
+                    Diagnostic::error(
+                        Code::NeedsReplayBuffer,
+                        set.span,
+                        format!(
+                            "`critic_norm = layer` normalises the critic of SAC or TQC, and `{}` is not one",
+                            algo.name()
+                        ),
+                    )
+                    .with_label("only for SAC and TQC")
+                    .with_secondary(s["algo"].span, "no such critic")
+                    .with_hint("remove `critic_norm`, or use `algo = sac` or `algo = tqc`"),
+                );
+            } else if algo.is_some() && get.word("backend") != Some("sbx") {
+                let d = Diagnostic::error(
+                    Code::IncompatibleSettings,
+                    set.span,
+                    "`critic_norm = layer` needs `backend = sbx`",
+                )
+                .with_label("LayerNorm is an option of SBX's critics")
+                .with_hint("add `backend = sbx`, or remove `critic_norm`");
+                self.sink.push(match s.get("backend") {
+                    Some(b) => d.with_secondary(b.span, "Stable-Baselines3 (torch)"),
+                    None => d,
+                });
+            }
+        }
         // Prefilled demonstrations are stored as the transitions of one env, at positions
         // the reward tape shares with the buffer; SB3 stores one row per step of all envs.
         if let (Some(n), Some("prefill")) = (s.get("n_envs"), get.word("demo_buffer")) {
@@ -723,6 +757,10 @@ impl BlockChecker<'_> {
             bc_weight: get.num("bc_weight", 0.0),
             bc_filter: get.flag("bc_filter", false),
             bc_warmup: get.int("bc_warmup", 0),
+            critic_norm: match get.word("critic_norm") {
+                Some("layer") => CriticNorm::Layer,
+                _ => CriticNorm::Off,
+            },
         })
     }
 }

@@ -584,6 +584,7 @@ def _header(task: Any, seed: int, off_policy: bool) -> dict[str, Any]:
         "bc_weight": float(lc.bc_weight) if off_policy else 0.0,
         "bc_filter": bool(lc.bc_filter),
         "bc_warmup": int(lc.bc_warmup) if off_policy else 0,
+        "critic_norm": str(lc.critic_norm) if off_policy else "off",
         "overlap": training.overlaps(task),
     }
 

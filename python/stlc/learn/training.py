@@ -507,6 +507,10 @@ def build_agent(task: Any, venv: Any, seed: int, tensorboard: str | None) -> Any
             "tau": lc.tau,
             "policy_kwargs": {"net_arch": net},
         }
+        if getattr(lc, "critic_norm", "off") == "layer":
+            # SBX's critics take LayerNorm after each hidden layer (the compiler only
+            # accepts it with `backend = sbx`); a resumed model keeps it from its file.
+            kwargs["policy_kwargs"]["layer_norm"] = True
         if lc.her and not task.env.goal_env:
             raise ValueError(f"learn.her = true needs a goal environment; `{task.env.id}` is not one")
         # HER's relabelled rewards read stored infos when shaped or when the reward reads
