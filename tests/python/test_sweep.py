@@ -178,6 +178,49 @@ def test_a_bad_ray_address_is_one_line(tmp_path: Path) -> None:
     assert "Traceback" not in p.stderr
 
 
+@pytest.mark.parametrize(("timeouts", "started"), [(1, True), (2, True), (3, False)])
+def test_a_local_ray_that_times_out_starting_is_started_again(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], timeouts: int, started: bool
+) -> None:
+    """Ray's own 30 s for its raylet to register can pass on a busy machine (it did in
+    this suite, beside two Door runs): the sweep starts it again, three tries in all,
+    and any other failure is not retried."""
+    import ray
+    from stlc.learn import sweep
+
+    calls: list[dict[str, Any]] = []
+    shutdowns: list[int] = []
+
+    def init(**kw: Any) -> None:
+        calls.append(kw)
+        if len(calls) <= timeouts:
+            raise Exception(
+                "The current node timed out during startup. This could happen because some of "
+                "the raylet failed to startup or the GCS has become overloaded."
+            )
+
+    monkeypatch.setattr(ray, "init", init)
+    monkeypatch.setattr(ray, "shutdown", lambda: shutdowns.append(1))
+    if started:
+        assert sweep._start_ray(None, 1) is ray
+        assert len(calls) == timeouts + 1 and len(shutdowns) == timeouts
+        assert capsys.readouterr().err.count("starting it again") == timeouts
+    else:
+        with pytest.raises(sweep.SweepError, match="could not start a local Ray: The current node timed out"):
+            sweep._start_ray(None, 1)
+        assert len(calls) == 3
+
+    def refused(**kw: Any) -> None:
+        calls.append(kw)
+        raise ConnectionError("refused")
+
+    calls.clear()
+    monkeypatch.setattr(ray, "init", refused)
+    with pytest.raises(sweep.SweepError, match="refused"):
+        sweep._start_ray(None, 1)
+    assert len(calls) == 1
+
+
 def test_behaviour_cloning_trains_on_the_demonstrations_only(tmp_path: Path) -> None:
     out = tmp_path / "bc"
     stlc_run(

@@ -20,6 +20,7 @@ a file system all of them share). Each trial declares `--cpus-per-trial` CPUs.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -166,16 +167,32 @@ def _start_ray(address: str | None, max_cpus: int | None) -> Any:
     # in the sweep or work tree.
     if address:
         _probe(address)
-    try:
-        if address:
-            ray.init(address=address, **kw)
-        else:
-            ray.init(num_cpus=max_cpus or os.cpu_count() or 1, **kw)
-    except Exception as e:  # Ray raises ConnectionError, RuntimeError, ValueError, ...
-        text = " ".join(str(e).split()) or type(e).__name__
-        where = f"the Ray cluster at {address}" if address else "a local Ray"
-        raise SweepError(f"could not start {where}: {text[:300]}") from None
-    return ray
+    # A local Ray gives its raylet a fixed 30 s to register with the GCS; on a machine
+    # whose cores are busy (a long run beside the sweep) that can pass, and Ray gives up
+    # with "timed out during startup". The start is safe to repeat after a shutdown.
+    tries = 1 if address else _LOCAL_TRIES
+    for attempt in range(1, tries + 1):
+        try:
+            if address:
+                ray.init(address=address, **kw)
+            else:
+                ray.init(num_cpus=max_cpus or os.cpu_count() or 1, **kw)
+            return ray
+        except Exception as e:  # Ray raises ConnectionError, RuntimeError, ValueError, ...
+            text = " ".join(str(e).split()) or type(e).__name__
+            if attempt < tries and "timed out during startup" in text:
+                with contextlib.suppress(Exception):
+                    ray.shutdown()
+                again = f"(try {attempt} of {tries}); starting it again"
+                print(f"sweep: a local Ray timed out starting {again}", file=sys.stderr)
+                continue
+            where = f"the Ray cluster at {address}" if address else "a local Ray"
+            raise SweepError(f"could not start {where}: {text[:300]}") from None
+    raise AssertionError("unreachable: the last try returns or raises")
+
+
+# How many times a local Ray is started before the sweep gives up (see _start_ray).
+_LOCAL_TRIES = 3
 
 
 def _progress(done: int, running: int, waiting: int, failed: int, t0: float, finished_now: int) -> str:
