@@ -65,7 +65,11 @@ def test_final_policy_best_evaluates_and_keeps_that_cycles_policy(tmp_path: Path
     if chosen != 3:
         assert f"final policy: cycle {chosen}'s" in p.stdout + p.stderr
         assert final.read_bytes() == (out / "cycles" / f"cycle_{chosen:03d}" / "policy.zip").read_bytes()
-    assert f"policy evaluated: cycle {chosen}'s" in (out / "report.md").read_text()
+    report = (out / "report.md").read_text()
+    assert f"policy evaluated: cycle {chosen}'s" in report
+    # The report's trajectory replays that policy too, not the last cycle's (the report
+    # is written after final/ and before summary.json).
+    assert "replayed with the final policy" in report and "replayed with the policy of cycle" not in report
     # `stlc enjoy` replays what final/ holds: the policy that was evaluated.
     e = subprocess.run(
         [str(STLC), "enjoy", str(out), "--episodes", "5", "--seed", "0"],

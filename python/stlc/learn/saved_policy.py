@@ -76,9 +76,11 @@ def _span(cycles: list[int]) -> str:
     return f"cycle {cycles[0]}" if len(cycles) == 1 else f"cycles {cycles[0]}–{cycles[-1]}"
 
 
-def locate(rd: RunDir, task: Any, cycle: int | None) -> tuple[Path, int | None, str]:
+def locate(rd: RunDir, task: Any, cycle: int | None, finishing: bool = False) -> tuple[Path, int | None, str]:
     """The directory holding the policy to replay, its cycle, and a note when the final
-    policy was asked for but the run is not finished. RunDirError when there is none."""
+    policy was asked for but the run is not finished. RunDirError when there is none.
+    `finishing`: the caller is the run itself, which has written final/ and not yet
+    summary.json (its final report)."""
     done = rd.finished_cycles()
     if cycle is not None:
         if _imitation(task):
@@ -92,8 +94,9 @@ def locate(rd: RunDir, task: Any, cycle: int | None) -> tuple[Path, int | None, 
             raise RunDirError(f"--cycle {cycle}: {rd.root} has finished {_span(done)}")
         return rd.cycle(cycle), cycle, ""
     # final/ is written in place before summary.json, which is written last: without
-    # it a final policy may be half-written (a run stopped while it finished).
-    if (rd.root / "final" / "policy.zip").is_file() and (rd.root / "summary.json").is_file():
+    # it a final policy may be half-written (a run stopped while it finished). The final
+    # report is written between the two, by the run that has just written final/.
+    if (rd.root / "final" / "policy.zip").is_file() and (finishing or (rd.root / "summary.json").is_file()):
         return rd.root / "final", None, ""
     if done and not _imitation(task):
         last = done[-1]
@@ -119,18 +122,22 @@ def _normaliser(path: Path) -> Any:
     return vn
 
 
-def load(root: str | Path, cycle: int | None = None, task: Any = None) -> SavedPolicy:
+def load(
+    root: str | Path, cycle: int | None = None, task: Any = None, finishing: bool = False
+) -> SavedPolicy:
     """The policy of the run in `root`: the final one, or cycle `cycle`'s. Without
     `cycle` and without a final policy (a run still going, or interrupted), the last
     finished cycle's, with a `note` saying so. `task`: the run's task when the caller
-    has it already (the report)."""
+    has it already (the report); `finishing`: the final report of the run that has just
+    written final/ (which then is the policy to replay, though summary.json is not yet
+    written)."""
     from . import training
 
     if cycle is not None:
         # `True` would be "cycle True", `1.0` a format error deep in a message.
         cycle = _checks.integer("cycle", cycle, 1)
     rd, task = open_run(root, task)
-    where, c, note = locate(rd, task, cycle)
+    where, c, note = locate(rd, task, cycle, finishing)
     training.use_threads(int(task.learn.threads))
     if _imitation(task):
         from stable_baselines3 import PPO

@@ -173,7 +173,8 @@ def section(rd: RunDir, task: Any) -> list[str]:
 
     head = ["## One evaluation trajectory", ""]
     try:
-        saved = saved_policy.load(rd.root, task=task)
+        # The run's own final report: final/ is written, summary.json comes after it.
+        saved = saved_policy.load(rd.root, task=task, finishing=True)
         seeds = list(task.learn.eval_seeds)
         seed = int(seeds[0]) if seeds else 0
         env: Any = make_env(task, seed=env_seed(seed))
