@@ -17,6 +17,62 @@ use crate::hir::{
 };
 use crate::suggest;
 
+/// A learn setting that only SBX's SAC and TQC have (behaviour cloning, the critic's
+/// LayerNorm): E0068 with an on-policy algorithm, E0069 on another backend.
+struct SbxOnly {
+    key: &'static str,
+    /// How the messages name it: `` `bc_weight` ``, `` `critic_norm = layer` ``.
+    setting: String,
+    /// What it does to "SAC or TQC", for the on-policy error.
+    does: &'static str,
+    missing: &'static str,
+    sbx_label: &'static str,
+}
+
+impl SbxOnly {
+    fn check(
+        &self,
+        s: &BTreeMap<String, Setting>,
+        set: &Setting,
+        algo: Option<Algo>,
+        backend: Option<&str>,
+    ) -> Option<Diagnostic> {
+        let (key, setting) = (self.key, &self.setting);
+        if let Some(algo) = algo.filter(|a| !a.off_policy()) {
+            return Some(
+                Diagnostic::error(
+                    Code::NeedsReplayBuffer,
+                    set.span,
+                    format!(
+                        "{setting} {} SAC or TQC, and `{}` is not one",
+                        self.does,
+                        algo.name()
+                    ),
+                )
+                .with_label("only for SAC and TQC")
+                .with_secondary(s["algo"].span, self.missing)
+                .with_hint(format!(
+                    "remove `{key}`, or use `algo = sac` or `algo = tqc`"
+                )),
+            );
+        }
+        if algo.is_none() || backend == Some("sbx") {
+            return None;
+        }
+        let d = Diagnostic::error(
+            Code::IncompatibleSettings,
+            set.span,
+            format!("{setting} needs `backend = sbx`"),
+        )
+        .with_label(self.sbx_label)
+        .with_hint(format!("add `backend = sbx`, or remove `{key}`"));
+        Some(match s.get("backend") {
+            Some(b) => d.with_secondary(b.span, "Stable-Baselines3 (torch)"),
+            None => d,
+        })
+    }
+}
+
 pub struct BlockChecker<'a> {
     pub sink: &'a mut Sink,
     /// The default demonstration file is `demos/<demos_stem>.npz`: the task file's name
@@ -471,32 +527,15 @@ impl BlockChecker<'_> {
             let Some(set) = s.get(key).filter(|_| get.num(key, 0.0) > 0.0) else {
                 continue;
             };
-            if let Some(algo) = algo.filter(|a| !a.off_policy()) {
-                self.sink.push(
-                    Diagnostic::error(
-                        Code::NeedsReplayBuffer,
-                        set.span,
-                        format!(
-                            "`{key}` clones the demonstrations into the actor of SAC or TQC, and `{}` is not one",
-                            algo.name()
-                        ),
-                    )
-                    .with_label("only for SAC and TQC")
-                    .with_secondary(s["algo"].span, "no such actor")
-                    .with_hint(format!("remove `{key}`, or use `algo = sac` or `algo = tqc`")),
-                );
-            } else if algo.is_some() && get.word("backend") != Some("sbx") {
-                let d = Diagnostic::error(
-                    Code::IncompatibleSettings,
-                    set.span,
-                    format!("`{key}` needs `backend = sbx`"),
-                )
-                .with_label("behaviour cloning is part of SBX's actor update")
-                .with_hint(format!("add `backend = sbx`, or remove `{key}`"));
-                self.sink.push(match s.get("backend") {
-                    Some(b) => d.with_secondary(b.span, "Stable-Baselines3 (torch)"),
-                    None => d,
-                });
+            let needs = SbxOnly {
+                key,
+                setting: format!("`{key}`"),
+                does: "clones the demonstrations into the actor of",
+                missing: "no such actor",
+                sbx_label: "behaviour cloning is part of SBX's actor update",
+            };
+            if let Some(d) = needs.check(&s, set, algo, get.word("backend")) {
+                self.sink.push(d);
             }
             if let Some(RewardSource::Env(r)) = reward.map(|r| r.source) {
                 self.sink.push(
@@ -522,32 +561,15 @@ impl BlockChecker<'_> {
             .get("critic_norm")
             .filter(|_| get.word("critic_norm") == Some("layer"))
         {
-            if let Some(algo) = algo.filter(|a| !a.off_policy()) {
-                self.sink.push(
-                    Diagnostic::error(
-                        Code::NeedsReplayBuffer,
-                        set.span,
-                        format!(
-                            "`critic_norm = layer` normalises the critic of SAC or TQC, and `{}` is not one",
-                            algo.name()
-                        ),
-                    )
-                    .with_label("only for SAC and TQC")
-                    .with_secondary(s["algo"].span, "no such critic")
-                    .with_hint("remove `critic_norm`, or use `algo = sac` or `algo = tqc`"),
-                );
-            } else if algo.is_some() && get.word("backend") != Some("sbx") {
-                let d = Diagnostic::error(
-                    Code::IncompatibleSettings,
-                    set.span,
-                    "`critic_norm = layer` needs `backend = sbx`",
-                )
-                .with_label("LayerNorm is an option of SBX's critics")
-                .with_hint("add `backend = sbx`, or remove `critic_norm`");
-                self.sink.push(match s.get("backend") {
-                    Some(b) => d.with_secondary(b.span, "Stable-Baselines3 (torch)"),
-                    None => d,
-                });
+            let needs = SbxOnly {
+                key: "critic_norm",
+                setting: "`critic_norm = layer`".into(),
+                does: "normalises the critic of",
+                missing: "no such critic",
+                sbx_label: "LayerNorm is an option of SBX's critics",
+            };
+            if let Some(d) = needs.check(&s, set, algo, get.word("backend")) {
+                self.sink.push(d);
             }
         }
         // Prefilled demonstrations are stored as the transitions of one env, at positions
